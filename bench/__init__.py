@@ -1,0 +1,1 @@
+"""Bench harness and command line."""

@@ -1,0 +1,1 @@
+"""One module per `videodrive` subcommand, each with `register(subparsers)`."""

@@ -1,0 +1,36 @@
+"""The errors videodrive raises for bad input.
+
+Every error names the problem and how to fix it, in one message. They subclass
+the built-in exception a caller would expect (``ValueError``,
+``FileNotFoundError``), so generic handlers still work.
+"""
+
+from __future__ import annotations
+
+
+class VideoDriveError(Exception):
+    """Base class of every error raised for bad input."""
+
+
+class VideoError(VideoDriveError, ValueError):
+    """A video that cannot be used: unreadable, not a video, no frames, fails to decode."""
+
+
+class VideoNotFoundError(VideoDriveError, FileNotFoundError):
+    """A video path that does not exist."""
+
+
+class CacheError(VideoDriveError, ValueError):
+    """A perception cache that is missing, corrupted, or from another config or schema."""
+
+
+class ConfigError(VideoDriveError, ValueError):
+    """An unknown config key or a value out of its range."""
+
+
+class ActionError(VideoDriveError, ValueError):
+    """An action outside the env's action space."""
+
+
+class ModelError(VideoDriveError, ValueError):
+    """A model file that is missing, not ONNX, or whose inputs/outputs do not fit."""

@@ -1,0 +1,227 @@
+"""The MDP maths of the paper as pure functions (paper §4.3, §6.1; DESIGN.md).
+
+Everything here works on plain numbers in the w×w working frame: image x to the
+right, y downwards; angles in degrees anticlockwise from +x (90° = straight up
+the image), converted to radians only inside trigonometric calls. The env
+(:mod:`videodrive.envs.video_env`) is a thin stateful shell around these
+functions, and the tests check each one against the paper's equations.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Fallback lane quantities when no lane is detected (paper §4.3), as fractions of w.
+FALLBACK_LEFT = 0.2
+FALLBACK_RIGHT = 0.8
+FALLBACK_ANGLE = 90.0
+
+#: Termination reasons reported in ``info["termination"]``.
+COLLISION = "collision"
+OFF_ROAD = "off_road"
+REST = "rest"
+END_OF_CHUNK = "end_of_chunk"
+
+
+# --------------------------------------------------------------------------- lanes
+
+
+def lane_angle(lane: np.ndarray) -> float:
+    """Angle (degrees) of the straight line from a lane's near end to its far end.
+
+    ``lane`` is a K×2 polyline of (x, y) points ordered near to far (y
+    descending). With near end (p1, q1) and far end (p2, q2) the angle is
+    ``atan2(q1 - q2, p2 - p1)``: image y is flipped so that up is positive, and a
+    vertical lane is 90°.
+    """
+    p1, q1 = float(lane[0][0]), float(lane[0][1])
+    p2, q2 = float(lane[-1][0]), float(lane[-1][1])
+    return math.degrees(math.atan2(q1 - q2, p2 - p1))
+
+
+def frame_lane_angle(lanes: Sequence[np.ndarray]) -> float:
+    """θ_lane of a frame: the arithmetic mean of its lanes' angles, 90° without lanes."""
+    if len(lanes) == 0:
+        return FALLBACK_ANGLE
+    return float(np.mean([lane_angle(lane) for lane in lanes]))
+
+
+def lane_x_at_row(lane: np.ndarray, y: float) -> float:
+    """x of a lane polyline at image row ``y``, interpolated inside it, extrapolated outside.
+
+    Extrapolation continues the polyline's end segment on that side (the near
+    segment below the lane, the far segment above it). A lane of one point, or
+    one that is horizontal where it is needed, gives the x of its nearest point.
+    """
+    pts = np.asarray(lane, dtype=np.float64)
+    xs, ys = pts[:, 0], pts[:, 1]
+    if len(pts) == 1:
+        return float(xs[0])
+    order = np.argsort(ys, kind="stable")
+    xs, ys = xs[order], ys[order]
+    if ys[0] <= y <= ys[-1]:
+        if ys[-1] == ys[0]:
+            return float(xs[np.argmin(np.abs(ys - y))])
+        return float(np.interp(y, ys, xs))
+    if y > ys[-1]:  # below the near end: continue the near segment
+        (xa, ya), (xb, yb) = (xs[-2], ys[-2]), (xs[-1], ys[-1])
+    else:  # above the far end: continue the far segment
+        (xa, ya), (xb, yb) = (xs[0], ys[0]), (xs[1], ys[1])
+    if yb == ya:
+        return float(xb if y > ys[-1] else xa)
+    return float(xa + (xb - xa) * (y - ya) / (yb - ya))
+
+
+def lane_extremes(xs_at_row: Sequence[float], w: float) -> tuple[float, float]:
+    """(l_lane, r_lane): left-most and right-most lane x at the agent row, with fallbacks.
+
+    Lanes left of the image centre (x < w/2) form the left side, the others the
+    right side. A side with no lane takes its fallback (0.2w left, 0.8w right);
+    no lane at all gives (0.2w, 0.8w) (paper §4.3).
+    """
+    left = [x for x in xs_at_row if x < w / 2]
+    right = [x for x in xs_at_row if x >= w / 2]
+    l_lane = min(left) if left else FALLBACK_LEFT * w
+    r_lane = max(right) if right else FALLBACK_RIGHT * w
+    return l_lane, r_lane
+
+
+def lane_centre(sorted_xs: Sequence[float], x: float, w: float) -> float:
+    """l′ of the lane reward: the centre of the nearest lanes left and right of ``x``.
+
+    ``sorted_xs`` are the frame's lane x positions at the agent row, ascending.
+    A missing neighbour on a side takes that side's fallback (0.2w, 0.8w).
+    """
+    i = bisect.bisect_right(sorted_xs, x)
+    left = sorted_xs[i - 1] if i > 0 else FALLBACK_LEFT * w
+    right = sorted_xs[i] if i < len(sorted_xs) else FALLBACK_RIGHT * w
+    return 0.5 * (left + right)
+
+
+# ---------------------------------------------------------------------- collision
+
+
+def agent_box(x: float, y_agent: float, width: float, height: float) -> tuple[float, float, float, float]:
+    """The agent's box (x1, y1, x2, y2), centred at (x, y_agent)."""
+    return (x - width / 2, y_agent - height / 2, x + width / 2, y_agent + height / 2)
+
+
+def max_intersection(
+    box: tuple[float, float, float, float],
+    objects: Sequence[tuple[float, float, float, float]],
+    theta: float,
+) -> float:
+    """M: the largest agent–object intersection, normalised by the agent box's area.
+
+    Each intersection is area(agent box ∩ object box) · cos(θ − 90°) (the
+    paper's projection of the tilted agent onto the objects' plane, §4.3),
+    divided by the agent box's area, so M ∈ [0, 1]. No objects gives 0.
+    """
+    ax1, ay1, ax2, ay2 = box
+    area = (ax2 - ax1) * (ay2 - ay1)
+    best = 0.0
+    for bx1, by1, bx2, by2 in objects:
+        iw = min(ax2, bx2) - max(ax1, bx1)
+        if iw <= 0.0:
+            continue
+        ih = min(ay2, by2) - max(ay1, by1)
+        if ih <= 0.0:
+            continue
+        if iw * ih > best:
+            best = iw * ih
+    return best * math.cos(math.radians(theta - 90.0)) / area
+
+
+# ------------------------------------------------------------------------- motion
+
+
+def move_consistent(x: float, f: int, theta: float, theta_lane: float, k: float = 1.0) -> float:
+    """New agent x in the new frame: x″ = x + k·f′·sin(θ_lane − θ′)/sin(θ′).
+
+    DESIGN.md's reading of the paper's eqs. 11–12 (the frame shifts by f′ along
+    θ_lane): an agent heading along the lane keeps its x.
+    """
+    return x + k * f * math.sin(math.radians(theta_lane - theta)) / math.sin(math.radians(theta))
+
+
+def move_paper(x: float, f: int, theta: float, theta_lane: float, k: float = 1.0) -> float:
+    """New agent x as printed in the paper (§6.1): x″ = ⌊x + k·f′·sin(θ′ + θ_lane)/sin(θ′)⌋."""
+    return float(
+        math.floor(x + k * f * math.sin(math.radians(theta + theta_lane)) / math.sin(math.radians(theta)))
+    )
+
+
+MOTIONS = {"consistent": move_consistent, "paper": move_paper}
+
+
+# ------------------------------------------------------------------------- reward
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and threshold of the reward (paper §7: α = β = μ = ν = 1, δ = 0.1, threshold 0.2)."""
+
+    alpha: float = 1.0
+    beta: float = 1.0
+    mu: float = 1.0
+    nu: float = 1.0
+    delta: float = 0.1
+    threshold: float = 0.2
+
+
+def lane_reward(theta: float, theta_lane: float, lane_centre_x: float, x: float, w: float, rw: RewardWeights) -> float:
+    """reward_lane = μ|cos(θ′ − θ′_lane)| − μ|sin(θ′ − θ′_lane)| − ν|l′ − x′|/w."""
+    d = math.radians(theta - theta_lane)
+    return rw.mu * abs(math.cos(d)) - rw.mu * abs(math.sin(d)) - rw.nu * abs(lane_centre_x - x) / w
+
+
+def step_reward(
+    m: float, m_next: float, f: int, f_next: int, f_max: int, reward_lane: float, rw: RewardWeights
+) -> float:
+    """The paper's reward (§4.3) for a transition with intersections M (before) and M′ (after).
+
+    If M < threshold: α(f′ − f)/f_max + β·reward_lane − δ·M′; otherwise the
+    speed and lane terms change sign: −α(f′ − f)/f_max − β·reward_lane − δ·M′.
+    """
+    progress = rw.alpha * (f_next - f) / f_max + rw.beta * reward_lane
+    if m >= rw.threshold:
+        progress = -progress
+    return progress - rw.delta * m_next
+
+
+# -------------------------------------------------------------------- termination
+
+
+def termination_reason(
+    m_next: float,
+    x_next: float,
+    agent_width: float,
+    l_lane: float,
+    r_lane: float,
+    rest_steps: int,
+    collision_threshold: float = 0.5,
+    rest_limit: int = 5,
+) -> str | None:
+    """Why the episode ends after a step, or None (paper §4.3, DESIGN.md "Episode end").
+
+    In order: a collision (M′ > collision threshold); leaving the road (the whole
+    agent box lies left of l_lane or right of r_lane); resting (f = 0 for more
+    than ``rest_limit`` consecutive steps).
+    """
+    if m_next > collision_threshold:
+        return COLLISION
+    if x_next + agent_width / 2 < l_lane or x_next - agent_width / 2 > r_lane:
+        return OFF_ROAD
+    if rest_steps > rest_limit:
+        return REST
+    return None
+
+
+def agent_row(w: int, agent_height: float) -> float:
+    """y_agent: the fixed row of the agent's centre, at the bottom of the frame (w − H1/2 − 1)."""
+    return w - agent_height / 2 - 1

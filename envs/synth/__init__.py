@@ -1,0 +1,1 @@
+"""Synthetic dashcam clips with exact ground truth (the embedded default data)."""
