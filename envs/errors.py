@@ -34,3 +34,7 @@ class ActionError(VideoDriveError, ValueError):
 
 class ModelError(VideoDriveError, ValueError):
     """A model file that is missing, not ONNX, or whose inputs/outputs do not fit."""
+
+
+class ResetNeeded(VideoDriveError, RuntimeError):
+    """``step`` called on an episode that has ended (or never started)."""

@@ -100,3 +100,20 @@ def flatten_action(speed: int, angle: int, n_angles: int = N_ANGLES) -> int:
 def unflatten_action(index: int, n_angles: int = N_ANGLES) -> tuple[int, int]:
     """Factored ``(speed, angle index)`` of a flat action index."""
     return divmod(int(index), n_angles)
+
+
+def steer_index(theta_deg: float, n_angles: int = N_ANGLES) -> int:
+    """Index of the steering choice nearest to ``theta_deg`` in an angle dimension of ``n_angles``.
+
+    With the paper's 17 angles this is :func:`angle_index`. Coarser steering
+    dimensions (an adapter's {right, straight, left}) order their choices by
+    increasing angle as well — index 0 steers furthest right (smallest θ) — and
+    ``theta_deg`` picks right below 90°, left above it, straight at 90°.
+    """
+    if n_angles == N_ANGLES:
+        return angle_index(theta_deg)
+    if theta_deg < 90:
+        return 0
+    if theta_deg > 90:
+        return n_angles - 1
+    return n_angles // 2

@@ -1,0 +1,40 @@
+# videodrive — `make bench` and `make test` work on a fresh machine with Python 3.11.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+# Caches (generated synthetic clips, perception caches) stay inside the project, ignored by git.
+export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
+
+.PHONY: install bench report test test-slow benchmarks clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+install: $(VENV)/.installed
+
+## bench: the default benchmark on the embedded synthetic clips; writes reports/
+bench: install
+	$(BIN)/videodrive bench
+
+## report: regenerate reports/ from the stored results without running anything
+report: install
+	$(BIN)/videodrive report
+
+## test: the test suite (long runs and benchmarks skipped)
+test: install
+	$(BIN)/pytest -q
+
+## test-slow: only the long runs (full training, the paper profile)
+test-slow: install
+	$(BIN)/pytest -q -m slow
+
+## benchmarks: speed and memory benchmarks (pytest-benchmark)
+benchmarks: install
+	$(BIN)/pytest -q tests/benchmarks --benchmark-only -m 'not slow or slow' -s
+
+clean:
+	rm -rf $(VENV) .cache results .pytest_cache

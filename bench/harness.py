@@ -1,0 +1,127 @@
+"""The bench harness: every agent on every env over seeds, into a resumable result store.
+
+A *cell* is (env spec, agent, seed, mode). ``mode="train"`` plays
+``episodes`` training episodes (random init on train chunks; learners learn
+here once they exist); ``mode="test"`` plays the whole video once with the
+paper's fixed initialisation (Table 2). Each finished cell is appended to a
+JSON-lines store, so an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+from tqdm import tqdm
+
+import videodrive.envs  # noqa: F401  (registers the env ids)
+from videodrive.agents import Agent, make_agent
+from videodrive.envs import VIDEO_DRIVE_ID
+
+#: The three built-in synthetic clips, the stand-ins for the paper's V1, V2, V3.
+SYNTHETIC_ENVS = ("synthetic:straight-day", "synthetic:curved-day", "synthetic:curved-night")
+BASELINE_AGENTS = ("random", "intelligent")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One unit of bench work."""
+
+    env: str
+    agent: str
+    seed: int
+    mode: str
+    episodes: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.env}|{self.agent}|{self.seed}|{self.mode}|{self.episodes}"
+
+
+@dataclass
+class Episode:
+    """What one episode gave."""
+
+    reward: float
+    steps: int
+    frames: int
+    termination: str | None
+
+
+def make_env(spec: str, mode: str, cache_dir: str | os.PathLike[str] | None = None, **config: Any) -> gym.Env:
+    """The env named by ``spec``: a video path or ``synthetic:<scenario>``."""
+    return gym.make(VIDEO_DRIVE_ID, video=spec, mode=mode, cache_dir=cache_dir, **config)
+
+
+def play_episode(env: gym.Env, agent: Agent, seed: int | None = None) -> Episode:
+    """Play one episode of ``agent`` (deterministic for deterministic agents) and return its totals."""
+    obs, info = env.reset(seed=seed)
+    start = info["frame"]
+    total, steps, done = 0.0, 0, False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(agent.predict(obs))
+        total += float(reward)
+        steps += 1
+        done = terminated or truncated
+    return Episode(total, steps, info["frame"] - start, info["termination"])
+
+
+def run_cell(cell: Cell, cache_dir: str | os.PathLike[str] | None = None) -> list[Episode]:
+    """Play the episodes of one cell; the env and agent are seeded from ``cell.seed``."""
+    env = make_env(cell.env, cell.mode, cache_dir)
+    try:
+        agent = make_agent(cell.agent, env.unwrapped, seed=cell.seed)
+        episodes = []
+        for k in range(cell.episodes):
+            episodes.append(play_episode(env, agent, seed=cell.seed if k == 0 else None))
+        return episodes
+    finally:
+        env.close()
+
+
+class ResultStore:
+    """Finished cells, one JSON object a line (append-only, so runs resume)."""
+
+    def __init__(self, path: str | os.PathLike[str]):
+        self.path = Path(path)
+
+    def records(self) -> list[dict[str, Any]]:
+        if not self.path.is_file():
+            return []
+        return [json.loads(line) for line in self.path.read_text().splitlines() if line.strip()]
+
+    def done(self) -> set[str]:
+        return {r["key"] for r in self.records()}
+
+    def add(self, cell: Cell, episodes: list[Episode]) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        record = {"key": cell.key, **asdict(cell), "results": [asdict(e) for e in episodes]}
+        with open(self.path, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
+
+
+def cells(envs: Iterable[str], agents: Iterable[str], seeds: Iterable[int], episodes: int) -> Iterator[Cell]:
+    """The grid: each env × agent × seed, a train cell of ``episodes`` and a test cell of one."""
+    for env in envs:
+        for agent in agents:
+            for seed in seeds:
+                yield Cell(env, agent, seed, "train", episodes)
+                yield Cell(env, agent, seed, "test", 1)
+
+
+def run_bench(
+    grid: Iterable[Cell],
+    store: ResultStore,
+    cache_dir: str | os.PathLike[str] | None = None,
+    progress: bool = True,
+) -> int:
+    """Run every cell of ``grid`` not yet in ``store``; returns how many ran."""
+    todo = [c for c in grid if c.key not in store.done()]
+    for cell in tqdm(todo, desc="bench", unit="cell", disable=not progress):
+        store.add(cell, run_cell(cell, cache_dir))
+    return len(todo)

@@ -1,0 +1,63 @@
+"""Where an env's frames come from: a video path or ``synthetic:<scenario>`` → its perception cache."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from videodrive.envs import cache as cache_mod
+from videodrive.envs.cache import PerceptionCache
+from videodrive.envs.errors import CacheError, ConfigError
+from videodrive.envs.perception import NULL_PERCEPTION, build_cache
+
+SYNTHETIC_PREFIX = "synthetic:"
+
+
+def open_source(
+    video: str | os.PathLike[str],
+    perception: str | Mapping[str, Any] = "auto",
+    *,
+    w: int = 224,
+    cache_dir: str | os.PathLike[str] | None = None,
+) -> PerceptionCache:
+    """The perception cache an env plays, built first when it does not exist.
+
+    * ``"synthetic:<scenario>"``: the built-in synthetic clip and its exact
+      ground truth (generated on first use, then reused).
+    * a video path with ``perception="auto"``: an existing cache of that video
+      at frame size ``w`` (ground truth first, else the newest), else a null
+      cache (no objects, no lanes: the paper's fallbacks) is built.
+    * a video path with a perception config dict: that cache, built if missing.
+    """
+    root = Path(cache_dir) if cache_dir is not None else cache_mod.default_cache_dir()
+    if isinstance(video, str) and video.startswith(SYNTHETIC_PREFIX):
+        from videodrive.envs import synth
+
+        if perception != "auto":
+            raise ConfigError("synthetic clips use their ground truth: leave perception='auto' for them")
+        return synth.builtin(video[len(SYNTHETIC_PREFIX) :], w=w, cache_dir=root)
+    if perception != "auto":
+        return build_cache(video, perception, w=w, cache_dir=root)
+    if not Path(video).is_file():
+        return build_cache(video, NULL_PERCEPTION, w=w, cache_dir=root)  # raises the clear missing-file error
+    sha = cache_mod.file_sha256(video)
+    for path in _rank(cache_mod.find_caches(root, sha)):
+        cache = PerceptionCache.open(path, video_sha=sha)
+        if cache.w == w:
+            return cache
+    return build_cache(video, NULL_PERCEPTION, w=w, cache_dir=root)
+
+
+def _rank(paths: list[Path]) -> list[Path]:
+    """Ground-truth caches first, then the rest newest first (``find_caches`` order)."""
+    import json
+
+    def is_ground_truth(p: Path) -> bool:
+        try:
+            return json.loads((p / "meta.json").read_text())["perception"].get("source") == "synthetic-ground-truth"
+        except (OSError, ValueError, KeyError, AttributeError) as exc:
+            raise CacheError(f"perception cache {p} is corrupted ({exc}); delete it and rebuild it") from None
+
+    return sorted(paths, key=lambda p: not is_ground_truth(p))

@@ -1,0 +1,216 @@
+"""VideoDrive-v0: the paper's MDP (§4, §6) over the perception cache of one video.
+
+The agent is a box at the bottom of the frame. Each step it picks a speed f′
+(frames to advance) and an angle θ′; the video moves on by f′ frames and the
+agent's x moves by the motion formula; the reward comes from lane alignment
+and the agent's intersection with the detected objects. All the maths lives in
+:mod:`videodrive.envs.mdp`; this class holds the state and the cache.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from videodrive.envs import layout, mdp
+from videodrive.envs.chunks import make_chunks, split_chunks
+from videodrive.envs.config import DEFAULT_CONFIG, make_config
+from videodrive.envs.errors import ActionError, ResetNeeded
+from videodrive.envs.sources import open_source
+
+
+class VideoDriveEnv(gym.Env):
+    """A driving MDP made from one video (or a built-in synthetic clip).
+
+    Made with ``gymnasium.make("videodrive/VideoDrive-v0", video=..., **config)``
+    where ``video`` is a video path (its perception cache is opened, or built)
+    or ``"synthetic:<scenario>"``, and ``config`` keys are those of
+    :data:`~videodrive.envs.config.DEFAULT_CONFIG`.
+
+    * action: ``MultiDiscrete([f_max + 1, 17])`` — speed f and angle index
+      (θ = 10°·(index + 1)), see :mod:`videodrive.envs.layout`;
+    * observation: ``{"map": uint8 (2, w, w), "scalars": float32 (6,)}``; the map
+      is a fresh copy of the cached frame maps;
+    * ``info``: ``M``, ``M_prime``, ``theta_lane``, ``l_lane``, ``r_lane``,
+      ``l_prime`` (the lane centre l′), ``x``, ``f``, ``theta``, ``frame``,
+      ``chunk`` and ``termination`` (None, "collision", "off_road", "rest" or
+      "end_of_chunk").
+
+    ``mode="train"`` resets to a random train chunk with a random x within the
+    lanes and a random angle; ``mode="test"`` plays the whole video from f = 0,
+    θ = 90°, x = (l_lane + r_lane)/2. ``reset(options={"chunk": k})`` picks chunk k.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        video: str | os.PathLike[str],
+        config: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ):
+        self.config = make_config({**(config or {}), **overrides})
+        c = self.config
+        self.video = video
+        self.render_mode = render_mode
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']}")
+
+        self.cache = open_source(video, c["perception"], w=c["w"], cache_dir=c["cache_dir"])
+        self.w: int = c["w"]
+        self.f_max: int = c["f_max"]
+        self.n_frames = self.cache.n_frames
+        self.y_agent = mdp.agent_row(self.w, c["agent_height"])
+        self._maps = self.cache.maps
+        self._boxes = self.cache.all_boxes()
+        self._lanes = self.cache.lane_table(self.y_agent)
+        self._theta_lane = self._lanes.theta.tolist()
+        self._left = self._lanes.left.tolist()
+        self._right = self._lanes.right.tolist()
+        self._move = mdp.MOTIONS[c["motion"]]
+        self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
+
+        self.chunks = make_chunks(self.n_frames, c["chunk_size"], c["chunk_stride"], c["max_chunks"])
+        self.train_chunks, self.test_chunks = split_chunks(len(self.chunks), c["test_fraction"], c["split_seed"])
+
+        self.action_space = layout.action_space(self.f_max + 1)
+        self.observation_space = layout.observation_space(self.w, self.w)
+
+        self._frame = 0
+        self._stop = 0
+        self._chunk: int | None = None
+        self._x = self._f = 0.0
+        self._theta = 90.0
+        self._m = 0.0
+        self._rest = 0
+        self._done = True
+        self._episode_span = (0, 0)
+        self._renderer = None
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        self.cache.release(*self._episode_span)  # keep only the chunk being played resident
+        if self.config["mode"] == "test" and "chunk" not in options:
+            self._chunk, (start, stop) = None, (0, self.n_frames)
+        else:
+            k = options.get("chunk")
+            if k is None:
+                k = self.train_chunks[int(self.np_random.integers(len(self.train_chunks)))]
+            if not 0 <= k < len(self.chunks):
+                raise ValueError(f"options['chunk']={k} is out of range; this video has {len(self.chunks)} chunks")
+            self._chunk, (start, stop) = int(k), self.chunks[k]
+        left, right = self._left[start], self._right[start]
+        if self.config["mode"] == "test":
+            x, theta = 0.5 * (left + right), 90.0
+        else:
+            x = float(self.np_random.uniform(left, right))
+            theta = float(layout.ANGLES_DEG[int(self.np_random.integers(layout.N_ANGLES))])
+        self._frame, self._stop = start, stop
+        self._x, self._f, self._theta = float(np.clip(x, 0, self.w - 1)), 0, theta
+        self._rest = 0
+        self._done = False
+        self._episode_span = (start, start + 1)
+        self._m = self._intersection(self._x, start, theta)
+        info = self._info(self._m, self._m, None)
+        return self._observation(), info
+
+    def step(self, action):
+        if self._done:
+            raise ResetNeeded(
+                "step() called after the episode ended (or before the first reset); call env.reset() first"
+            )
+        f_new, a = self._parse_action(action)
+        theta_new = float(layout.ANGLES_DEG[a])
+        i, last = self._frame, self._stop - 1
+        i_new = i + f_new
+        truncated = i_new > last
+        if truncated:
+            i_new = last
+        c = self.config
+        x_new = self._move(self._x, i_new - i, theta_new, self._theta_lane[i], c["pixels_per_frame"])
+        x_new = min(max(x_new, 0.0), self.w - 1.0)
+        m_new = self._intersection(x_new, i_new, theta_new)
+        l_prime = mdp.lane_centre(self._lanes.xs[i_new], x_new, self.w)
+        lane_r = mdp.lane_reward(theta_new, self._theta_lane[i_new], l_prime, x_new, self.w, self._weights)
+        reward = mdp.step_reward(self._m, m_new, self._f, f_new, self.f_max, lane_r, self._weights)
+        self._rest = self._rest + 1 if f_new == 0 else 0
+        reason = mdp.termination_reason(
+            m_new, x_new, c["agent_width"], self._left[i_new], self._right[i_new], self._rest,
+            c["collision_threshold"], c["rest_limit"],
+        )
+        terminated = reason is not None
+        if not terminated and truncated:
+            reason = mdp.END_OF_CHUNK
+        m_old = self._m
+        self._frame, self._x, self._f, self._theta, self._m = i_new, x_new, f_new, theta_new, m_new
+        self._episode_span = (self._episode_span[0], i_new + 1)
+        self._done = terminated or truncated
+        info = self._info(m_old, m_new, reason)
+        info["l_prime"] = l_prime
+        return self._observation(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from videodrive.envs.render import StateRenderer
+
+        if self._renderer is None:
+            self._renderer = StateRenderer(self.cache, self.config)
+        return self._renderer.draw(self._frame, self._x, self.y_agent, self._f, self._theta, self._theta_lane[self._frame])
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -------------------------------------------------------------- helpers
+    def _parse_action(self, action) -> tuple[int, int]:
+        try:
+            f, a = action
+            fi, ai = int(f), int(a)
+        except (TypeError, ValueError):
+            raise ActionError(
+                f"action {action!r} is not a pair [speed, angle index]; this env's action space is {self.action_space}"
+            ) from None
+        if fi != f or ai != a or not (0 <= fi <= self.f_max and 0 <= ai < layout.N_ANGLES):
+            raise ActionError(
+                f"action {action!r} is out of range: speed must be an integer in 0..{self.f_max} and angle index "
+                f"in 0..{layout.N_ANGLES - 1} (θ = 10°·(index + 1)); flat actions need the FlattenAction wrapper"
+            )
+        return fi, ai
+
+    def _intersection(self, x: float, frame: int, theta: float) -> float:
+        c = self.config
+        box = mdp.agent_box(x, self.y_agent, c["agent_width"], c["agent_height"])
+        return mdp.max_intersection(box, self._boxes[frame], theta)
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        i = self._frame
+        s = layout.Scalars(self._x, self._f, self._theta, self._left[i], self._right[i], self._theta_lane[i])
+        return {"map": np.array(self._maps[i]), "scalars": layout.encode_scalars(s, self.w, self.f_max)}
+
+    def _info(self, m: float, m_new: float, reason: str | None) -> dict[str, Any]:
+        i = self._frame
+        return {
+            "M": m,
+            "M_prime": m_new,
+            "theta_lane": self._theta_lane[i],
+            "l_lane": self._left[i],
+            "r_lane": self._right[i],
+            "l_prime": mdp.lane_centre(self._lanes.xs[i], self._x, self.w),
+            "x": self._x,
+            "f": self._f,
+            "theta": self._theta,
+            "frame": i,
+            "chunk": self._chunk,
+            "termination": reason,
+        }
+
+
+__all__ = ["VideoDriveEnv", "DEFAULT_CONFIG"]

@@ -1,0 +1,49 @@
+"""Shared fixtures: the real data in ../shared/data and throw-away cache dirs."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+def require_shared() -> Path:
+    """Path of ../shared/data; skip the test when it is absent (fail under VIDEODRIVE_REQUIRE_SHARED=1)."""
+    if SHARED_DATA.is_dir():
+        return SHARED_DATA
+    reason = f"real data not found at {SHARED_DATA} (the project's shared/ folder beside the checkout)"
+    if os.environ.get("VIDEODRIVE_REQUIRE_SHARED") == "1":
+        pytest.fail(f"{reason}, and VIDEODRIVE_REQUIRE_SHARED=1 says it must be there")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """../shared/data: real dashcam clips, stills and small models (read-only)."""
+    return require_shared()
+
+
+@pytest.fixture
+def tmp_cache(tmp_path: Path) -> Path:
+    """An empty perception-cache directory for one test."""
+    d = tmp_path / "cache"
+    d.mkdir()
+    return d
+
+
+@pytest.fixture(scope="session")
+def session_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache directory shared by the whole test session (built-in synthetic clips are generated once).
+
+    Uses $VIDEODRIVE_CACHE_DIR when set (the Makefile points it at the project's .cache/),
+    so repeated `make test` runs reuse the generated clips.
+    """
+    env = os.environ.get("VIDEODRIVE_CACHE_DIR")
+    if env:
+        Path(env).mkdir(parents=True, exist_ok=True)
+        return Path(env)
+    return tmp_path_factory.mktemp("videodrive-cache")
