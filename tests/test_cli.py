@@ -1,0 +1,86 @@
+"""The `videodrive` command line: help, bench → report round trip, render, errors."""
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import cv2
+import pytest
+
+from videodrive.bench import cli
+from tests.toy import write_toy_clip
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "videodrive.bench.cli", *args], capture_output=True, text=True, cwd=REPO)
+
+
+def test_help_lists_every_subcommand():
+    out = run("--help")
+    assert out.returncode == 0
+    for name in ("synth", "render", "bench", "report", "cache"):
+        assert name in out.stdout
+
+
+@pytest.mark.parametrize("name", ["synth", "render", "bench", "report", "cache", "perceive"])
+def test_each_subcommand_has_help(name, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([name, "--help"])
+    assert exit_.value.code == 0
+    assert "usage: videodrive " + name in capsys.readouterr().out
+
+
+def test_bench_then_report_round_trip(tmp_path, tmp_cache):
+    video = write_toy_clip(tmp_path, tmp_cache, n_frames=120)
+    results, reports = tmp_path / "results.jsonl", tmp_path / "reports"
+    args = ["--envs", str(video), "--agents", "random", "intelligent", "--seeds", "0", "1", "--episodes", "3",
+            "--results", str(results), "--reports", str(reports), "--cache-dir", str(tmp_cache)]
+    assert cli.main(["bench", *args]) == 0
+    table = (reports / "bench.md").read_text()
+    assert "| env | intelligent | random |" in table and "2 seed(s), 6 episode(s) per cell" in table
+    csv = (reports / "bench.csv").read_text().splitlines()
+    assert csv[0].startswith("env,agent,mode,seeds,episodes,mean,std,ci95") and len(csv) == 5
+    lines = results.read_text().splitlines()
+    assert len(lines) == 8  # 2 agents × 2 seeds × (train, test)
+    assert cli.main(["bench", *args]) == 0  # resumes: nothing left to run
+    assert len(results.read_text().splitlines()) == 8
+    (reports / "bench.md").unlink()
+    assert cli.main(["report", "--results", str(results), "--reports", str(reports)]) == 0
+    assert (reports / "bench.md").read_text() == table
+
+
+def test_report_without_results_is_one_clear_error(tmp_path, capsys):
+    assert cli.main(["report", "--results", str(tmp_path / "none.jsonl"), "--reports", str(tmp_path)]) == 2
+    assert "no results in" in capsys.readouterr().err
+
+
+def test_unknown_agent_is_one_clear_error(tmp_path, tmp_cache, capsys):
+    video = write_toy_clip(tmp_path, tmp_cache)
+    code = cli.main(["bench", "--envs", str(video), "--agents", "nope", "--seeds", "0", "--episodes", "1",
+                     "--results", str(tmp_path / "r.jsonl"), "--reports", str(tmp_path), "--cache-dir", str(tmp_cache)])
+    assert code == 2
+    assert "unknown agent 'nope'" in capsys.readouterr().err
+
+
+def test_render_writes_an_annotated_episode(tmp_path, tmp_cache):
+    video = write_toy_clip(tmp_path, tmp_cache)
+    out = tmp_path / "episode.mp4"
+    assert cli.main(["render", str(video), "-o", str(out), "--cache-dir", str(tmp_cache)]) == 0
+    cap = cv2.VideoCapture(str(out))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n >= 10 and cap.get(cv2.CAP_PROP_FRAME_WIDTH) == 672
+
+
+def test_every_subpackage_is_listed_in_pyproject():
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        "videodrive." + ".".join(p.parent.relative_to(REPO).parts)
+        for top in ("envs", "agents", "bench")
+        for p in (REPO / top).rglob("__init__.py")
+    }
+    assert found == listed
