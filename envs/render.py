@@ -46,11 +46,12 @@ def draw_agent(img: np.ndarray, x: float, y: float, width: float, height: float,
 
 
 def draw_text(img: np.ndarray, lines: Sequence[str], scale: float) -> None:
-    """Write status lines at the top-left, white on a dark band."""
+    """Write status lines at the top-left, white on a darkened band."""
     thick = max(1, int(scale // 2))
+    band = img[: int((8 + 12 * len(lines)) * scale)]
+    band[:] = (band * 0.35).astype(img.dtype)
     for k, line in enumerate(lines):
         org = (int(4 * scale), int((12 + 12 * k) * scale))
-        cv2.putText(img, line, org, cv2.FONT_HERSHEY_SIMPLEX, 0.38 * scale, (0, 0, 0), thick + 2, cv2.LINE_AA)
         cv2.putText(img, line, org, cv2.FONT_HERSHEY_SIMPLEX, 0.38 * scale, (255, 255, 255), thick, cv2.LINE_AA)
 
 
