@@ -25,55 +25,50 @@ CLIP = "synthetic:curved-day"  # 1800 frames
 RESULTS: dict[str, float] = {}
 
 
+def random_actions(space: gym.spaces.Space, n: int, seed: int) -> np.ndarray:
+    """``n`` uniform random actions of a Discrete or MultiDiscrete space, drawn up front."""
+    rng = np.random.default_rng(seed)
+    if isinstance(space, gym.spaces.Discrete):
+        return rng.integers(space.n, size=n)
+    return rng.integers(0, space.nvec, size=(n, len(space.nvec)))
+
+
 def random_steps(env: gym.Env, n: int, seed: int = 0) -> int:
     """Step ``env`` ``n`` times with uniform random actions, resetting as episodes end."""
-    rng = np.random.default_rng(seed)
-    actions = rng.integers(0, env.action_space.nvec, size=(n, len(env.action_space.nvec)))
     env.reset(seed=seed)
-    for a in actions:
+    for a in random_actions(env.action_space, n, seed):
         _, _, terminated, truncated, _ = env.step(a)
         if terminated or truncated:
             env.reset()
     return n
 
 
+def steps_per_second(benchmark, env: gym.Env, n: int, rounds: int, name: str) -> float:
+    """Benchmark ``n`` random steps of ``env``; record and return the median rate."""
+    benchmark.pedantic(random_steps, args=(env, n), rounds=rounds, iterations=1, warmup_rounds=1)
+    rate = n / benchmark.stats.stats.median
+    RESULTS[name] = rate
+    benchmark.extra_info["steps_per_s"] = rate
+    print(f"\n{name}: {rate:,.1f} steps/s")
+    return rate
+
+
 def test_videodrive_steps_per_second(benchmark, session_cache):
     env = gym.make(VIDEO_DRIVE_ID, video=CLIP, cache_dir=session_cache)
-    n = 20_000
-    benchmark.pedantic(random_steps, args=(env, n), rounds=5, iterations=1, warmup_rounds=1)
-    rate = n / benchmark.stats.stats.median
-    RESULTS["videodrive"] = rate
-    benchmark.extra_info["steps_per_s"] = rate
-    print(f"\nVideoDrive-v0 on {CLIP}: {rate:,.0f} steps/s")
+    rate = steps_per_second(benchmark, env, 20_000, 5, f"VideoDrive-v0 on {CLIP}")
     assert rate >= 20_000, f"VideoDrive-v0 ran {rate:,.0f} steps/s, target ≥ 20,000"
 
 
 def test_highway_fast_steps_per_second(benchmark):
     import highway_env  # noqa: F401
 
-    env = gym.make("highway-fast-v0")
-    n = 200
-    benchmark.pedantic(random_steps_discrete, args=(env, n), rounds=3, iterations=1, warmup_rounds=1)
-    rate = n / benchmark.stats.stats.median
-    RESULTS["highway"] = rate
-    benchmark.extra_info["steps_per_s"] = rate
-    print(f"\nhighway-fast-v0: {rate:,.1f} steps/s")
-    if "videodrive" in RESULTS:
-        ratio = RESULTS["videodrive"] / rate
+    rate = steps_per_second(benchmark, gym.make("highway-fast-v0"), 200, 3, "highway-fast-v0")
+    ours = RESULTS.get(f"VideoDrive-v0 on {CLIP}")
+    if ours is not None:
+        ratio = ours / rate
         benchmark.extra_info["videodrive_over_highway"] = ratio
         print(f"VideoDrive-v0 / highway-fast-v0 = {ratio:,.0f}×")
         assert ratio >= 300, f"VideoDrive-v0 is {ratio:.0f}× highway-fast-v0, target ≥ 300×"
-
-
-def random_steps_discrete(env: gym.Env, n: int, seed: int = 0) -> int:
-    """Like :func:`random_steps` for a Discrete action space."""
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    for a in rng.integers(env.action_space.n, size=n):
-        _, _, terminated, truncated, _ = env.step(int(a))
-        if terminated or truncated:
-            env.reset()
-    return n
 
 
 MEMORY_PROBE = textwrap.dedent(
