@@ -1,0 +1,464 @@
+"""``videodrive perceive --evaluate``: score every backend and write ``reports/perception.md``.
+
+What it measures, each with the data it needs from the shared data folder
+(``../shared/data``: clips, stills, YOLO-Fastest and TwinLiteNet ONNX files):
+
+* synthetic clips (exact ground truth, :mod:`videodrive.envs.synth`), first
+  ``frames`` frames of each built-in clip, perceived from its mp4: lane
+  position error at the agent row and θ_lane error per lane backend;
+  detection recall and precision at IoU 0.5 per detector;
+* the real clips: how often each lane backend finds both ego-lane lines,
+  how θ_lane leaves 90° on the bends of ``desert.mp4`` (against the turn
+  read from the scenery's motion), how often the near cars of
+  ``udacity_test_video.mp4`` are detected, and the detections on the stills;
+* speed end to end (mp4 → written cache) and a cache hit;
+* VideoDrive-v0 made on every real clip with the chosen perception, checked
+  with gymnasium's and SB3's env checkers;
+* a contact sheet per clip in ``reports/perception/``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from videodrive.envs import mdp, video_io
+from videodrive.envs.cache import PerceptionCache
+from videodrive.envs.errors import ConfigError
+from videodrive.envs.perception import metrics
+from videodrive.envs.perception.base import Backends
+from videodrive.envs.perception.maps import nearest_first
+from videodrive.envs.perception.pipeline import build_cache
+
+REPO = Path(__file__).resolve().parents[2]
+W = 224
+#: Ground-truth boxes at least this tall (px at w = 224) count as "near" for recall.
+NEAR_BOX_PX = 20.0
+
+
+# ----------------------------------------------------------------- locating data
+def find_data(data: str | os.PathLike[str] | None = None) -> Path:
+    """The shared data folder: ``data``, ``$VIDEODRIVE_DATA``, ``./../shared/data`` or the repo's ``../shared/data``."""
+    candidates = [data, os.environ.get("VIDEODRIVE_DATA"), Path.cwd().parent / "shared" / "data", REPO.parent / "shared" / "data"]
+    for c in candidates:
+        if c is not None and (Path(c) / "videos").is_dir():
+            return Path(c)
+    raise ConfigError(
+        "the shared data folder (videos/, images/, models/) was not found; give it with --data DIR or $VIDEODRIVE_DATA"
+    )
+
+
+@dataclass(frozen=True)
+class Models:
+    """The model files the evaluation uses (inside the shared data folder)."""
+
+    detectors: dict[str, Path]
+    twinlitenet: Path | None
+
+    @classmethod
+    def find(cls, data: Path) -> Models:
+        yolo = data / "models" / "yolo-fastest-1.1"
+        names = ["yolo-fastest-1.1-320", "yolo-fastest-1.1-416", "yolo-fastest-1.1-xl-320", "yolo-fastest-1.1-xl-416"]
+        detectors = {n.replace("yolo-fastest-1.1", "YF1.1"): yolo / f"{n}.onnx" for n in names if (yolo / f"{n}.onnx").is_file()}
+        twin = data / "models" / "twinlitenet" / "twinlitenet.onnx"
+        return cls(detectors, twin if twin.is_file() else None)
+
+    @property
+    def main_detector(self) -> Path | None:
+        """The detector of the real perception stack (the fastest one, YOLO-Fastest-320)."""
+        return next(iter(self.detectors.values()), None)
+
+    def lane_specs(self) -> dict[str, Any]:
+        specs: dict[str, Any] = {"hough": "hough"}
+        if self.twinlitenet is not None:
+            specs["twinlitenet"] = {"name": "twinlitenet", "model": str(self.twinlitenet)}
+        return specs
+
+
+def real_config(models: Models, lanes: Any) -> dict[str, Any]:
+    """The real perception stack: YOLO-Fastest-320 + ``lanes`` + ground-plane depth."""
+    det = models.main_detector
+    return {"objects": {"name": "yolo", "model": str(det)} if det else "none", "lanes": lanes, "depth": "ground-plane"}
+
+
+# ------------------------------------------------------------ synthetic scoring
+@dataclass
+class LaneTally:
+    """Accumulated lane scores of one backend on one clip."""
+
+    position: list[float] = field(default_factory=list)
+    missed: int = 0
+    angle: list[float] = field(default_factory=list)
+    theta_env: list[float] = field(default_factory=list)
+    no_lane: int = 0
+    frames: int = 0
+    seconds: float = 0.0
+
+    def add(self, s: metrics.LaneScore, found: list[np.ndarray]) -> None:
+        self.position += s.position
+        self.missed += s.missed
+        if s.angle is not None:
+            self.angle.append(s.angle)
+        self.theta_env.append(s.theta_env)
+        self.no_lane += not found
+        self.frames += 1
+
+    def row(self) -> dict[str, Any]:
+        pos, ang, env = np.array(self.position), np.array(self.angle), np.array(self.theta_env)
+        q = lambda a, p: float(np.percentile(a, p)) if len(a) else float("nan")  # noqa: E731
+        return {
+            "frames": self.frames,
+            "matched": f"{len(pos)}/{len(pos) + self.missed}",
+            "matched_rate": len(pos) / max(1, len(pos) + self.missed),
+            "pos_median": q(pos, 50),
+            "pos_p90": q(pos, 90),
+            "angle_median": q(ang, 50),
+            "angle_p90": q(ang, 90),
+            "theta_env_median": q(env, 50),
+            "theta_env_p90": q(env, 90),
+            "no_lane": self.no_lane,
+            "ms_per_frame": 1e3 * self.seconds / max(1, self.frames),
+        }
+
+
+@dataclass
+class BoxTally:
+    """Accumulated detection counts of one detector on one clip."""
+
+    tp: int = 0
+    found: int = 0
+    truth: int = 0
+    near_tp: int = 0
+    near_truth: int = 0
+    seconds: float = 0.0
+    frames: int = 0
+
+    def add(self, boxes: np.ndarray, truth: np.ndarray) -> None:
+        tp, nf, nt = metrics.match_boxes(boxes, truth)
+        self.tp, self.found, self.truth = self.tp + tp, self.found + nf, self.truth + nt
+        truth = np.asarray(truth).reshape(-1, 4)
+        near = truth[(truth[:, 3] - truth[:, 1]) >= NEAR_BOX_PX]
+        ntp, _, nnt = metrics.match_boxes(boxes, near)
+        self.near_tp, self.near_truth = self.near_tp + ntp, self.near_truth + nnt
+        self.frames += 1
+
+    def row(self) -> dict[str, Any]:
+        return {
+            "frames": self.frames,
+            "recall": self.tp / max(1, self.truth),
+            "precision": self.tp / max(1, self.found),
+            "near_recall": self.near_tp / max(1, self.near_truth),
+            "truth": self.truth,
+            "near_truth": self.near_truth,
+            "detections": self.found,
+            "ms_per_frame": 1e3 * self.seconds / max(1, self.frames),
+        }
+
+
+def score_synthetic(scenario: str, models: Models, frames: int, cache_dir: Path, progress: Callable[[str], None]) -> dict[str, Any]:
+    """Perceive the first ``frames`` frames of a built-in synthetic clip's mp4 with every backend; score them."""
+    from videodrive.envs import synth
+
+    gt = synth.builtin(scenario, w=W, cache_dir=cache_dir)
+    video = gt.video_path
+    info = video_io.video_info(video)
+    y_agent = float(gt.meta["y_agent"])
+    lanes = {name: Backends.build({"lanes": spec}, W).lanes for name, spec in models.lane_specs().items()}
+    dets = {name: Backends.build({"objects": {"name": "yolo", "model": str(p)}}, W).objects for name, p in models.detectors.items()}
+    for b in [*lanes.values(), *dets.values()]:
+        b.prepare(info)
+    lane_t = {n: LaneTally() for n in lanes}
+    box_t = {n: BoxTally() for n in dets}
+    n = min(frames, gt.n_frames)
+    for i, frame in enumerate(itertools.islice(video_io.iter_frames(video), n)):
+        truth_lanes = gt.lanes(i)
+        truth_boxes = gt.boxes(i)[0]
+        for name, b in lanes.items():
+            t0 = time.perf_counter()
+            found = b.track(b.find(frame))
+            lane_t[name].seconds += time.perf_counter() - t0
+            lane_t[name].add(metrics.score_lanes(found, truth_lanes, y_agent, W), found)
+        for name, d in dets.items():
+            t0 = time.perf_counter()
+            det = d.detect(frame)
+            box_t[name].seconds += time.perf_counter() - t0
+            box_t[name].add(det.boxes, truth_boxes)
+        if i % 100 == 0:
+            progress(f"  {scenario}: frame {i}/{n}")
+    return {"frames": n, "lanes": {k: v.row() for k, v in lane_t.items()}, "detectors": {k: v.row() for k, v in box_t.items()}}
+
+
+# ------------------------------------------------------------------ real clips
+def scenery_shifts(video: Path, step: int = 1) -> np.ndarray:
+    """Per-frame horizontal motion (px of a 320-wide frame) of the distant scenery (turn right < 0)."""
+    prev = None
+    out = []
+    for frame in video_io.iter_frames(video):
+        g = cv2.cvtColor(cv2.resize(frame, (320, 180), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2GRAY)
+        out.append(0.0 if prev is None else metrics.scenery_shift(prev, g))
+        prev = g
+    return np.asarray(out)
+
+
+def clip_lane_stats(cache: PerceptionCache) -> dict[str, Any]:
+    """Both-ego-lines rate, no-lane frames and θ_lane summary of a real clip's cache."""
+    y = float(cache.meta["y_agent"])
+    both = [metrics.has_both_sides(cache.lanes(i), y, cache.w) for i in range(cache.n_frames)]
+    theta = cache.lane_table(y).theta
+    return {
+        "frames": cache.n_frames,
+        "both": int(np.sum(both)),
+        "both_rate": float(np.mean(both)),
+        "no_lane": int(sum(1 for i in range(cache.n_frames) if not cache.lanes(i))),
+        "theta": theta,
+        "theta_p10": float(np.percentile(theta, 10)),
+        "theta_median": float(np.median(theta)),
+        "theta_p90": float(np.percentile(theta, 90)),
+        "fps": cache.meta["stats"].get("fps"),
+    }
+
+
+def bend_agreement(theta: np.ndarray, shift: np.ndarray, *, min_shift: float = 0.4, min_dev: float = 3.0, smooth: int = 15) -> dict[str, Any]:
+    """How often θ_lane leaves 90° to the side the road bends, the bend read from the scenery's motion.
+
+    Both series are smoothed over ``smooth`` frames; frames where the car
+    turns (|shift| ≥ ``min_shift`` px/frame) are the bends. On a right bend
+    the scenery moves left (shift < 0) and θ_lane should be below 90°.
+    """
+    k = np.ones(smooth) / smooth
+    th = np.convolve(theta - 90.0, k, mode="same")
+    sh = np.convolve(shift, k, mode="same")
+    bends = np.abs(sh) >= min_shift
+    right, left = bends & (sh < 0), bends & (sh > 0)
+    agree = (right & (th < -min_dev)) | (left & (th > min_dev))
+    return {
+        "bend_frames": int(bends.sum()),
+        "right_bend_frames": int(right.sum()),
+        "left_bend_frames": int(left.sum()),
+        "agree": int(agree.sum()),
+        "agree_rate": float(agree.sum() / max(1, bends.sum())),
+        "theta_right_bends": float(np.median(theta[right])) if right.any() else float("nan"),
+        "theta_left_bends": float(np.median(theta[left])) if left.any() else float("nan"),
+        "theta_straight": float(np.median(theta[~bends])) if (~bends).any() else float("nan"),
+        "correlation": float(np.corrcoef(th, sh)[0, 1]) if th.std() > 0 and sh.std() > 0 else float("nan"),
+    }
+
+
+def near_car_frames(cache: PerceptionCache, min_height: float = 0.08) -> dict[str, Any]:
+    """Frames with at least one / two road users whose box is at least ``min_height``·w tall (near ones)."""
+    ones = twos = 0
+    for i in range(cache.n_frames):
+        boxes = cache.boxes(i)[0]
+        tall = int(np.sum((boxes[:, 3] - boxes[:, 1]) >= min_height * cache.w))
+        ones += tall >= 1
+        twos += tall >= 2
+    return {"frames": cache.n_frames, "one": ones, "two": twos, "boxes_per_frame": float(cache.meta["stats"]["boxes"]) / cache.n_frames}
+
+
+def still_detections(data: Path, models: Models) -> dict[str, list[dict[str, Any]]]:
+    """The road users each detector finds on the udacity stills (w×w boxes, scores)."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    images = sorted((data / "images").glob("*.jpg"))
+    for name, path in models.detectors.items():
+        det = Backends.build({"objects": {"name": "yolo", "model": str(path)}}, W).objects
+        rows = []
+        for img in images:
+            d = nearest_first(det.detect(cv2.imread(str(img))))
+            rows.append(
+                {
+                    "image": img.name,
+                    "boxes": [
+                        {"class": int(c), "score": round(float(s), 2), "box": [round(float(v), 1) for v in b]}
+                        for b, c, s in zip(d.boxes, d.classes, d.scores)
+                    ],
+                }
+            )
+        out[name] = rows
+    return out
+
+
+def stills_sheet(data: Path, models: Models, out: Path) -> Path:
+    """A PNG of the udacity stills with the main detector's boxes (at the source size, halved)."""
+    from videodrive.envs.cache import ROAD_USER_CLASSES
+
+    det = Backends.build({"objects": {"name": "yolo", "model": str(models.main_detector)}}, W).objects
+    tiles = []
+    for img in sorted((data / "images").glob("*.jpg")):
+        bgr = cv2.imread(str(img))
+        h, w = bgr.shape[:2]
+        d = det.detect(bgr)
+        vis = cv2.resize(bgr, (w // 2, h // 2))
+        sx, sy = (w / 2) / W, (h / 2) / W
+        for (x1, y1, x2, y2), c, s in zip(d.boxes, d.classes, d.scores):
+            p1, p2 = (int(x1 * sx), int(y1 * sy)), (int(x2 * sx), int(y2 * sy))
+            cv2.rectangle(vis, p1, p2, (0, 230, 255), 2)
+            cv2.putText(vis, f"{ROAD_USER_CLASSES.get(int(c), c)} {s:.2f}", (p1[0], max(12, p1[1] - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 230, 255), 1, cv2.LINE_AA)
+        cv2.putText(vis, img.name, (6, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2, cv2.LINE_AA)
+        tiles.append(vis)
+    if len(tiles) % 2:
+        tiles.append(np.zeros_like(tiles[0]))
+    sheet = np.vstack([np.hstack(tiles[i : i + 2]) for i in range(0, len(tiles), 2)])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), sheet)
+    return out
+
+
+def theta_plot(series: Mapping[str, np.ndarray], shift: np.ndarray, out: Path, title: str) -> Path:
+    """θ_lane over the frames of a clip per lane backend, with the scenery's motion (the bends) below."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    for name, th in series.items():
+        a.plot(np.convolve(th, np.ones(5) / 5, mode="same"), label=name, lw=1)
+    a.axhline(90, color="k", lw=0.5)
+    a.set_ylabel("θ_lane (°), 5-frame mean")
+    a.legend(loc="upper right")
+    a.set_title(title)
+    b.plot(np.convolve(shift, np.ones(15) / 15, mode="same"), color="tab:gray")
+    b.axhline(0, color="k", lw=0.5)
+    b.set_ylabel("scenery motion\n(px/frame; <0 = right turn)")
+    b.set_xlabel("frame")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+# ----------------------------------------------------------------------- speed
+def time_build(video: Path, config: Mapping[str, Any], workers: int) -> dict[str, float]:
+    """Seconds and frames/s of a fresh build (mp4 → written cache), then the seconds of a cache hit."""
+    tmp = Path(tempfile.mkdtemp(prefix="videodrive-speed-"))
+    try:
+        t0 = time.perf_counter()
+        cache = build_cache(video, config, w=W, cache_dir=tmp, workers=workers)
+        build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        build_cache(video, config, w=W, cache_dir=tmp, workers=workers)
+        hit = time.perf_counter() - t0
+        return {"frames": cache.n_frames, "seconds": build, "fps": cache.n_frames / build, "hit_s": hit}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# ------------------------------------------------------------------ env checks
+def check_envs(videos: list[Path], config: Mapping[str, Any], cache_dir: Path) -> dict[str, str]:
+    """Make VideoDrive-v0 on each clip with ``config`` and run both env checkers; 'ok' or the error."""
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    import videodrive.envs  # noqa: F401  (registers the id)
+
+    out = {}
+    for v in videos:
+        try:
+            env = gym.make("videodrive/VideoDrive-v0", video=str(v), perception=dict(config), cache_dir=str(cache_dir))
+            gym_check(env.unwrapped)
+            sb3_check(env.unwrapped)
+            env.reset(seed=0)
+            for _ in range(20):
+                _, _, term, trunc, _ = env.step(env.action_space.sample())
+                if term or trunc:
+                    env.reset()
+            env.close()
+            out[v.name] = "ok"
+        except Exception as exc:  # reported, not raised: the report says what failed
+            out[v.name] = f"{type(exc).__name__}: {exc}"
+    return out
+
+
+# --------------------------------------------------------------------- running
+def run_evaluation(
+    *,
+    data: str | os.PathLike[str] | None = None,
+    frames: int = 600,
+    report: str | os.PathLike[str] = "reports/perception.md",
+    cache_dir: str | os.PathLike[str] | None = None,
+    workers: int = 2,
+    progress: bool = True,
+    scenarios: tuple[str, ...] = ("straight-day", "curved-day", "curved-night"),
+) -> Path:
+    """Run every measurement and write the report (and its figures beside it, in ``perception/``)."""
+    from videodrive.envs.cache import default_cache_dir
+    from videodrive.envs.perception.overlay import contact_sheet
+    from videodrive.envs.perception.report import write_report
+
+    say = (lambda m: print(m, flush=True)) if progress else (lambda m: None)
+    data = find_data(data)
+    models = Models.find(data)
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    report = Path(report)
+    figures = report.parent / "perception"
+    results: dict[str, Any] = {"data": str(data), "frames": frames, "models": {k: str(v) for k, v in models.detectors.items()}}
+
+    say("synthetic clips ...")
+    results["synthetic"] = {sc: score_synthetic(sc, models, frames, root, say) for sc in scenarios}
+
+    say("real clips ...")
+    videos = sorted((data / "videos").glob("*.mp4"))
+    real: dict[str, Any] = {}
+    caches: dict[tuple[str, str], PerceptionCache] = {}
+    for v in videos:
+        real[v.name] = {}
+        for name, spec in models.lane_specs().items():
+            say(f"  {v.name}: {name}")
+            cache = build_cache(v, real_config(models, spec), w=W, cache_dir=root, workers=workers)
+            caches[(v.name, name)] = cache
+            real[v.name][name] = clip_lane_stats(cache)
+    best = max(models.lane_specs(), key=lambda n: (np.mean([real[v.name][n]["both_rate"] for v in videos]), n == "hough"))
+    results["best_lanes"] = best
+    results["real"] = {v: {n: {k: x for k, x in s.items() if k != "theta"} for n, s in d.items()} for v, d in real.items()}
+
+    desert = next((v for v in videos if v.stem == "desert"), None)
+    if desert is not None:
+        shift = scenery_shifts(desert)
+        results["desert_bends"] = {n: bend_agreement(real[desert.name][n]["theta"], shift) for n in models.lane_specs()}
+        theta_plot({n: real[desert.name][n]["theta"] for n in models.lane_specs()}, shift, figures / "desert_theta.png",
+                   "desert.mp4: θ_lane per lane backend, and the turn read from the scenery")
+    results["near_cars"] = {v.name: near_car_frames(caches[(v.name, best)]) for v in videos}
+    results["stills"] = still_detections(data, models)
+    stills_sheet(data, models, figures / "udacity_stills.png")
+
+    say("contact sheets ...")
+    for v in videos:
+        contact_sheet(caches[(v.name, best)], figures / f"{v.stem}.png",
+                      title=f"{v.name}: YOLO-Fastest-320 + {best} lanes + ground-plane depth")
+    for sc in scenarios:
+        from videodrive.envs import synth
+
+        gt = synth.builtin(sc, w=W, cache_dir=root)
+        cache = build_cache(gt.video_path, real_config(models, models.lane_specs()[best]), w=W, cache_dir=root, workers=workers)
+        contact_sheet(cache, figures / f"synthetic-{sc}.png", frames=8,
+                      title=f"synthetic {sc} (perceived, not ground truth): YOLO-Fastest-320 + {best} + ground-plane")
+
+    say("speed ...")
+    swr = next((v for v in videos if v.stem == "solidWhiteRight"), videos[0])
+    speed = {}
+    for label, lanes, n in [("YF-320 + hough + ground-plane", "hough", 1), ("YF-320 + hough + ground-plane", "hough", 2)]:
+        speed[f"{label}, {n} worker(s)"] = time_build(swr, real_config(models, lanes), n)
+    if models.twinlitenet is not None:
+        speed["YF-320 + twinlitenet + ground-plane, 2 worker(s)"] = time_build(swr, real_config(models, models.lane_specs()["twinlitenet"]), 2)
+    results["speed"] = {"video": swr.name, "runs": speed}
+
+    say("env checks ...")
+    results["env_checks"] = check_envs(videos, real_config(models, models.lane_specs()[best]), root)
+
+    figures.mkdir(parents=True, exist_ok=True)
+    (figures / "results.json").write_text(json.dumps(results, indent=1, default=float))
+    write_report(results, report)
+    return report
