@@ -64,8 +64,10 @@ def iter_frames(path: str | os.PathLike[str]) -> Iterator[np.ndarray]:
         cap.release()
     if n == 0:
         raise VideoError(f"video {path} has no decodable frames (zero-frame or empty video); give a video with frames")
-    # Containers often announce a few frames more than decode; a large shortfall is a broken file.
-    if announced > 0 and n < announced - max(5, announced // 50):
+    # Containers often announce more frames than decode (MP4 edit lists trim samples: the shared
+    # desert.mp4 announces 675 and decodes 627, night.mp4 1118 and 1079); a shortfall beyond 10 %
+    # is taken for a file that fails part-way.
+    if announced > 0 and n < announced - max(5, announced // 10):
         raise VideoError(
             f"video {path} failed to decode at frame {n} of the {announced} it announces; the file is "
             "truncated or corrupted: re-encode or re-download it"

@@ -22,6 +22,7 @@ with enough support whose segments also run along the model's direction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 
@@ -36,13 +37,13 @@ class Road:
     rms: float
 
     def x(self, b: float, y: np.ndarray) -> np.ndarray:
-        """x of the line with offset ``b`` at rows ``y``."""
-        d = np.asarray(y, np.float64) - self.v0
+        """x of the line with offset ``b`` at rows ``y`` (rows below the horizon)."""
+        d = np.maximum(np.asarray(y, np.float64) - self.v0, 1e-3)
         return self.a + b * d + self.c / d
 
     def slope(self, b: float, y: np.ndarray) -> np.ndarray:
         """dx/dy of the line with offset ``b`` at rows ``y`` (image y down)."""
-        d = np.asarray(y, np.float64) - self.v0
+        d = np.maximum(np.asarray(y, np.float64) - self.v0, 1e-3)
         return b - self.c / (d * d)
 
 
@@ -68,16 +69,30 @@ def _solve(x, d, w, line_of, n_lines):
 def fit_road(
     xs: np.ndarray, ys: np.ndarray, ws: np.ndarray, lines: list[np.ndarray], v0_guess: float, *, span: float, width: int
 ) -> Road | None:
-    """Fit the shared (v0, A, C) to the points of ≥ 2 separated lines; None if they do not fit one road.
+    """Fit the shared (v0, A, C) to the points of ≥ 2 separated lines; None if no two of them fit one road.
 
-    ``lines`` are boolean masks over the points; ``v0`` is searched within
-    ±10 % of ``span`` (the height of the search region) around ``v0_guess``,
-    with two rounds of robust reweighting; the fit is rejected when its
-    weighted RMS residual exceeds 1 % of the image width.
+    ``lines`` are boolean masks over the points. All the lines are tried
+    together, then every pair (a line that is not on the road — the top of a
+    barrier, a car's edge — spoils the fit of the rest); the fit is accepted
+    when its weighted RMS residual is within 1 % of the image width, and the
+    accepted fit of the most lines (then the smallest residual) wins.
     """
     masks = [m for m in lines if m.sum() >= 4]
     if len(masks) < 2:
         return None
+    subsets = [tuple(range(len(masks)))] + [s for s in combinations(range(len(masks)), 2) if len(masks) > 2]
+    best: tuple[int, Road] | None = None
+    for subset in subsets:
+        road = _fit_subset(xs, ys, ws, [masks[k] for k in subset], v0_guess, span, width)
+        if road is not None and (best is None or (len(subset), -road.rms) > (best[0], -best[1].rms)):
+            best = (len(subset), road)
+        if best is not None and best[0] == len(masks):
+            break
+    return best[1] if best is not None else None
+
+
+def _fit_subset(xs, ys, ws, masks: list[np.ndarray], v0_guess: float, span: float, width: int) -> Road | None:
+    """The (v0, A, C) fit of these lines, v0 searched within ±10 % of ``span``; None above the residual limit."""
     sel = np.zeros(len(xs), bool)
     line_of = np.full(len(xs), -1)
     for k, m in enumerate(masks):
@@ -89,7 +104,7 @@ def fit_road(
     for v0 in v0_guess + np.linspace(-0.1, 0.1, 9) * span:
         d = y - v0
         ok = d > 0.04 * span
-        if ok.sum() < 8:
+        if ok.sum() < 8 or len(np.unique(lo[ok])) < len(masks):
             continue
         wr = w[ok].copy()
         for _ in range(3):
