@@ -63,7 +63,7 @@ class FitParams:
     points: int = 8
     band: float = 0.025
     max_gap: int = 6
-    max_turn: float = 20.0
+    max_turn: float = 10.0
     road_model: bool = True
 
     @classmethod

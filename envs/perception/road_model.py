@@ -27,6 +27,10 @@ from itertools import combinations
 import numpy as np
 
 
+#: The most lines :func:`find_lines` returns.
+_MAX_LINES = 24
+
+
 @dataclass(frozen=True)
 class Road:
     """A fitted road: horizon row ``v0``, shared ``a`` and ``c``, and the weighted RMS residual (px)."""
@@ -67,20 +71,21 @@ def _solve(x, d, w, line_of, n_lines):
 
 
 def fit_road(
-    xs: np.ndarray, ys: np.ndarray, ws: np.ndarray, lines: list[np.ndarray], v0_guess: float, *, span: float, width: int
+    xs: np.ndarray, ys: np.ndarray, ws: np.ndarray, lines: list[np.ndarray], v0_guess: float, *, span: float, width: int,
+    pairs: bool = False,
 ) -> Road | None:
     """Fit the shared (v0, A, C) to the points of ≥ 2 separated lines; None if no two of them fit one road.
 
     ``lines`` are boolean masks over the points. All the lines are tried
-    together, then every pair (a line that is not on the road — the top of a
-    barrier, a car's edge — spoils the fit of the rest); the fit is accepted
+    together, then (``pairs``) every pair — a line that is not on the road,
+    the top of a barrier or a car's edge, spoils the fit of the rest; the fit is accepted
     when its weighted RMS residual is within 1 % of the image width, and the
     accepted fit of the most lines (then the smallest residual) wins.
     """
     masks = [m for m in lines if m.sum() >= 4]
     if len(masks) < 2:
         return None
-    subsets = [tuple(range(len(masks)))] + [s for s in combinations(range(len(masks)), 2) if len(masks) > 2]
+    subsets = [tuple(range(len(masks)))] + ([s for s in combinations(range(len(masks)), 2)] if pairs and len(masks) > 2 else [])
     best: tuple[int, Road] | None = None
     for subset in subsets:
         road = _fit_subset(xs, ys, ws, [masks[k] for k in subset], v0_guess, span, width)
@@ -99,23 +104,29 @@ def _fit_subset(xs, ys, ws, masks: list[np.ndarray], v0_guess: float, span: floa
         line_of[m & ~sel] = k
         sel |= m
     x, y, w, lo = xs[sel], ys[sel], ws[sel], line_of[sel]
-    best: Road | None = None
     scale = 0.01 * width
-    for v0 in v0_guess + np.linspace(-0.1, 0.1, 9) * span:
+
+    def at(v0: float) -> Road | None:
         d = y - v0
         ok = d > 0.04 * span
         if ok.sum() < 8 or len(np.unique(lo[ok])) < len(masks):
-            continue
+            return None
         wr = w[ok].copy()
-        for _ in range(3):
+        for _ in range(2):
             a, c, _b, r = _solve(x[ok], d[ok], wr, lo[ok], len(masks))
             wr = w[ok] / (1.0 + (r / scale) ** 2)
         rms = float(np.sqrt(np.sum(w[ok] * np.minimum(r * r, (3 * scale) ** 2)) / np.sum(w[ok])))
-        if best is None or rms < best.rms:
-            best = Road(float(v0), float(a), float(c), rms)
-    if best is None or best.rms > scale:
+        return Road(float(v0), float(a), float(c), rms)
+
+    # Coarse to fine over v0: 9 rows across ±10 % of the region, then the best one's neighbours.
+    step = 0.025 * span
+    fits = [f for f in (at(v0_guess + k * step) for k in range(-4, 5)) if f is not None]
+    if not fits:
         return None
-    return best
+    best = min(fits, key=lambda f: f.rms)
+    fits = [f for f in (at(best.v0 + k * step / 2) for k in (-1, 1)) if f is not None] + [best]
+    best = min(fits, key=lambda f: f.rms)
+    return best if best.rms <= scale else None
 
 
 def find_lines(
@@ -154,16 +165,17 @@ def find_lines(
     free = np.ones(len(order), bool)
     half = group_dx * width
     tol = np.maximum(1.5, band * width * np.clip(d / d_bot, 0.0, None))
+    lo_i = np.searchsorted(xo, xo - half)
+    hi_i = np.searchsorted(xo, xo + half, side="right")
+    rank = np.arange(len(order))
     lines: list[Line] = []
-    while free.any():
-        lo_i = np.searchsorted(xo, xo - half)
-        hi_i = np.searchsorted(xo, xo + half, side="right")
+    while free.any() and len(lines) < _MAX_LINES:
         cum = np.concatenate([[0.0], np.cumsum(np.where(free, wo, 0.0))])
         mass = np.where(free, cum[hi_i] - cum[lo_i], -1.0)
         i = int(np.argmax(mass))
         if mass[i] < 0.5 * min_support:
             break
-        members = free & (np.arange(len(order)) >= lo_i[i]) & (np.arange(len(order)) < hi_i[i])
+        members = free & (rank >= lo_i[i]) & (rank < hi_i[i])
         free &= ~members
         b = float(np.average(b_vote[order[members]], weights=np.maximum(wo[members], 1e-9)))
         pts = _inliers(road, b, xs, ys, ws, slopes, tol, ok)
