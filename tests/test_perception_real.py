@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from videodrive.envs import mdp
-from videodrive.envs.errors import VideoError
 from videodrive.envs.perception import build_cache
 from videodrive.envs.perception.base import make_backend
 from videodrive.envs.perception.evaluate import Models, bend_agreement, near_car_frames, real_config, scenery_shifts
@@ -29,26 +28,14 @@ def models(shared_data) -> Models:
 
 @pytest.fixture(scope="module")
 def built(shared_data, models, tmp_path_factory):
-    """Each clip's cache (or the VideoError its build raised), and the cache directory."""
+    """Each clip's cache and the cache directory."""
     root = tmp_path_factory.mktemp("real-caches")
     config = real_config(models, "hough")
-    out = {}
-    for name in CLIPS:
-        try:
-            out[name] = build_cache(shared_data / "videos" / f"{name}.mp4", config, cache_dir=root, workers=2)
-        except VideoError as exc:
-            out[name] = exc
-    return out, root
+    return {name: build_cache(shared_data / "videos" / f"{name}.mp4", config, cache_dir=root, workers=2) for name in CLIPS}, root
 
 
 def cache_of(built, clip):
-    """The clip's cache; xfail while video_io rejects MP4 edit lists (desert.mp4, night.mp4: see reports/perception.md)."""
-    cache = built[0][clip]
-    if isinstance(cache, VideoError):
-        if "it announces" in str(cache):
-            pytest.xfail(f"video_io counts the samples an MP4 edit list trims as missing frames: {cache}")
-        raise cache
-    return cache
+    return built[0][clip]
 
 
 @pytest.mark.parametrize("clip", CLIPS)

@@ -126,7 +126,10 @@ def run(args: argparse.Namespace) -> int:
     if args.evaluate:
         from videodrive.envs.perception.evaluate import run_evaluation
 
-        report = run_evaluation(data=args.data, frames=args.frames, report=args.report, workers=args.workers, progress=not args.no_progress)
+        report = run_evaluation(
+            data=args.data, frames=args.frames, report=args.report, cache_dir=args.cache_dir, workers=args.workers,
+            progress=not args.no_progress,
+        )
         print(f"wrote {report}")
         return 0
     if args.video is None:

@@ -33,7 +33,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from videodrive.envs import mdp, video_io
+from videodrive.envs import video_io
 from videodrive.envs.cache import PerceptionCache
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.perception import metrics
@@ -229,6 +229,13 @@ def clip_lane_stats(cache: PerceptionCache) -> dict[str, Any]:
     }
 
 
+def smoothed(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` frames (the ends padded with their own values)."""
+    x = np.asarray(x, np.float64)
+    padded = np.pad(x, (n // 2, n - 1 - n // 2), mode="edge")
+    return np.convolve(padded, np.ones(n) / n, mode="valid")
+
+
 def bend_agreement(theta: np.ndarray, shift: np.ndarray, *, min_shift: float = 0.4, min_dev: float = 3.0, smooth: int = 15) -> dict[str, Any]:
     """How often θ_lane leaves 90° to the side the road bends, the bend read from the scenery's motion.
 
@@ -236,9 +243,8 @@ def bend_agreement(theta: np.ndarray, shift: np.ndarray, *, min_shift: float = 0
     turns (|shift| ≥ ``min_shift`` px/frame) are the bends. On a right bend
     the scenery moves left (shift < 0) and θ_lane should be below 90°.
     """
-    k = np.ones(smooth) / smooth
-    th = np.convolve(theta - 90.0, k, mode="same")
-    sh = np.convolve(shift, k, mode="same")
+    th = smoothed(theta - 90.0, smooth)
+    sh = smoothed(shift, smooth)
     bends = np.abs(sh) >= min_shift
     right, left = bends & (sh < 0), bends & (sh > 0)
     agree = (right & (th < -min_dev)) | (left & (th > min_dev))
@@ -289,7 +295,7 @@ def still_detections(data: Path, models: Models) -> dict[str, list[dict[str, Any
 
 
 def stills_sheet(data: Path, models: Models, out: Path) -> Path:
-    """A PNG of the udacity stills with the main detector's boxes (at the source size, halved)."""
+    """A PNG of the udacity stills with the main detector's boxes (at a third of the source size)."""
     from videodrive.envs.cache import ROAD_USER_CLASSES
 
     det = Backends.build({"objects": {"name": "yolo", "model": str(models.main_detector)}}, W).objects
@@ -298,8 +304,8 @@ def stills_sheet(data: Path, models: Models, out: Path) -> Path:
         bgr = cv2.imread(str(img))
         h, w = bgr.shape[:2]
         d = det.detect(bgr)
-        vis = cv2.resize(bgr, (w // 2, h // 2))
-        sx, sy = (w / 2) / W, (h / 2) / W
+        vis = cv2.resize(bgr, (w // 3, h // 3), interpolation=cv2.INTER_AREA)
+        sx, sy = (w / 3) / W, (h / 3) / W
         for (x1, y1, x2, y2), c, s in zip(d.boxes, d.classes, d.scores):
             p1, p2 = (int(x1 * sx), int(y1 * sy)), (int(x2 * sx), int(y2 * sy))
             cv2.rectangle(vis, p1, p2, (0, 230, 255), 2)
@@ -323,12 +329,12 @@ def theta_plot(series: Mapping[str, np.ndarray], shift: np.ndarray, out: Path, t
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     for name, th in series.items():
-        a.plot(np.convolve(th, np.ones(5) / 5, mode="same"), label=name, lw=1)
+        a.plot(smoothed(th, 5), label=name, lw=1)
     a.axhline(90, color="k", lw=0.5)
     a.set_ylabel("θ_lane (°), 5-frame mean")
     a.legend(loc="upper right")
     a.set_title(title)
-    b.plot(np.convolve(shift, np.ones(15) / 15, mode="same"), color="tab:gray")
+    b.plot(smoothed(shift, 15), color="tab:gray")
     b.axhline(0, color="k", lw=0.5)
     b.set_ylabel("scenery motion\n(px/frame; <0 = right turn)")
     b.set_xlabel("frame")

@@ -38,7 +38,7 @@ class HoughLanes(SegmentLanes):
     """
 
     name = "hough"
-    version = 1
+    version = 2
     summary = "model-free Canny + Hough lane lines at the source resolution"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,

@@ -50,7 +50,8 @@ class FitParams:
     (degrees) a line may turn from one band to the next (bends); ``road_model``:
     refit the lines as one flat road (:mod:`~videodrive.envs.perception.road_model`:
     the lines share the horizon and the bend, so weak dashed lines follow the
-    strong ones), keeping the separate fits when the road model does not fit.
+    strong ones), keeping the separate fits when the road model does not fit;
+    ``balanced``: keep lines beyond the ego pair only in left/right pairs.
     """
 
     top: float = 0.5
@@ -65,6 +66,7 @@ class FitParams:
     max_gap: int = 6
     max_turn: float = 10.0
     road_model: bool = True
+    balanced: bool = True
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any]) -> FitParams:
@@ -191,8 +193,7 @@ class LaneFitter:
         found = [ln for ln in found if np.ptp(ys[keep][ln.points]) >= 0.08 * span]
         left = _distinct_lines(sorted([ln for ln in found if ln.x_bottom < self.W / 2], key=lambda ln: -ln.x_bottom), self.W)
         right = _distinct_lines(sorted([ln for ln in found if ln.x_bottom >= self.W / 2], key=lambda ln: ln.x_bottom), self.W)
-        per_side = max(1, p.max_lanes // 2)
-        picked = (left[:1] + right[:1] + left[1:per_side] + right[1:per_side])[: p.max_lanes]
+        picked = _pick(left[:1], right[:1], left[1:], right[1:], p)
         if not picked:
             return None
         lanes = []
@@ -342,9 +343,8 @@ class LaneFitter:
                 return []
             ego = singles[:1]
             left, right = [g for g in left if g is not ego[0]], [g for g in right if g is not ego[0]]
-        per_side = max(1, p.max_lanes // 2)
-        outer = [g for g in left[: per_side - 1] + right[: per_side - 1] if self._towards_vanishing_point(g, ego)]
-        return (ego + outer)[: p.max_lanes]
+        near_vp = lambda gs: [g for g in gs if self._towards_vanishing_point(g, ego)]  # noqa: E731
+        return _pick(ego, [], near_vp(left), near_vp(right), p)
 
     @staticmethod
     def _crossing(a: _Group, b: _Group) -> tuple[float, float] | None:
@@ -424,6 +424,21 @@ class LaneFitter:
         tt = np.linspace(t.min(), t.max(), self.p.points)
         yy = self.y_bot - tt * (self.y_bot - self.y_top)
         return np.stack([self._eval(coef, tt), yy], 1)
+
+
+def _pick(ego_left: list, ego_right: list, outer_left: list, outer_right: list, p: FitParams) -> list:
+    """The lines kept, ego pair first, then the outer lines nearest first, at most ``max_lanes``.
+
+    With ``balanced`` outer lines are kept only in left/right pairs: θ_lane is
+    the mean angle of the lanes, and one outer line on one side alone tilts it
+    on a straight road.
+    """
+    per_side = max(1, p.max_lanes // 2) - 1
+    outer_left, outer_right = outer_left[:per_side], outer_right[:per_side]
+    if p.balanced:
+        k = min(len(outer_left), len(outer_right))
+        outer_left, outer_right = outer_left[:k], outer_right[:k]
+    return (ego_left + ego_right + outer_left + outer_right)[: p.max_lanes]
 
 
 def _weighted_median(x: np.ndarray, w: np.ndarray) -> float:

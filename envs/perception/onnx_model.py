@@ -10,7 +10,7 @@ is loaded, before any video is decoded.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -122,7 +122,7 @@ class OnnxModel:
         h, w = self.input_size
         return cv2.dnn.blobFromImage(frame, 1.0 / 255.0, (w, h), swapRB=True, crop=False)
 
-    def check_outputs(self, check) -> list[np.ndarray]:
+    def check_outputs(self, check: Callable[[list[np.ndarray]], None]) -> list[np.ndarray]:
         """Run once on a blank frame and pass the outputs to ``check`` (raises ModelError if they do not fit)."""
         h, w = self.input_size
         try:

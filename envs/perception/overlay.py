@@ -38,11 +38,17 @@ _PALETTE = _palette()
 def draw_frame(rgb: np.ndarray, p: FramePerception, *, scale: int = 2, y_agent: float | None = None) -> np.ndarray:
     """The three panels (frame + boxes + lanes | inverse depth | segmentation) of one frame, RGB uint8.
 
-    ``rgb`` is the w×w RGB frame; everything is drawn at ``scale``× its size.
+    ``rgb`` is the w×w RGB frame; everything is drawn at ``scale``× its size. A
+    dark frame (mean below 40/255, e.g. at night) is brightened for display
+    only, and the panel says by how much.
     """
     w = rgb.shape[0]
     s = scale
     img = cv2.resize(rgb, (w * s, w * s), interpolation=cv2.INTER_LINEAR)
+    mean = float(img.mean())
+    gain = min(8.0, 100.0 / max(mean, 1.0)) if mean < 40.0 else 1.0
+    if gain > 1.0:
+        img = cv2.convertScaleAbs(img, alpha=gain)
     y_agent = mdp.agent_row(w, 40) if y_agent is None else y_agent
     for (x1, y1, x2, y2), c, score in zip(np.asarray(p.boxes).reshape(-1, 4), p.classes, p.scores):
         pt1, pt2 = (int(x1 * s), int(y1 * s)), (int(x2 * s), int(y2 * s))
@@ -64,6 +70,8 @@ def draw_frame(rgb: np.ndarray, p: FramePerception, *, scale: int = 2, y_agent: 
     tip = (int(cx + length * math.cos(math.radians(theta))), int(ya - length * math.sin(math.radians(theta))))
     cv2.arrowedLine(img, (cx, ya), tip, (255, 255, 0), max(1, s), tipLength=0.3)
     cv2.putText(img, f"theta_lane {theta:.0f}", (4, 12 * s), cv2.FONT_HERSHEY_SIMPLEX, 0.35 * s, (255, 255, 0), 1, cv2.LINE_AA)
+    if gain > 1.0:
+        cv2.putText(img, f"display x{gain:.1f}", (w * s - 70 * s, 12 * s), cv2.FONT_HERSHEY_SIMPLEX, 0.35 * s, (200, 200, 200), 1, cv2.LINE_AA)
     depth = cv2.applyColorMap(cv2.resize(np.asarray(p.inv_depth), (w * s, w * s), interpolation=cv2.INTER_NEAREST), cv2.COLORMAP_INFERNO)
     depth = cv2.cvtColor(depth, cv2.COLOR_BGR2RGB)
     seg = _PALETTE[cv2.resize(np.asarray(p.seg), (w * s, w * s), interpolation=cv2.INTER_NEAREST)]

@@ -21,9 +21,10 @@ from typing import Any
 from tqdm import tqdm
 
 from videodrive.envs import cache as cache_mod
-from videodrive.envs import video_io
+from videodrive.envs import mdp, video_io
 from videodrive.envs.cache import CacheWriter, FramePerception, PerceptionCache
 from videodrive.envs.perception import backends as _register_backends  # noqa: F401  (fills the registries)
+from videodrive.envs.perception import metrics
 from videodrive.envs.perception.base import Backends, canonical_perception
 from videodrive.envs.perception.maps import instance_map, nearest_first
 from videodrive.envs.perception.workers import FrameResult, WorkerPool
@@ -63,13 +64,14 @@ def perceive_frames(
 
 
 def lane_stats(frames_lanes: list[list[Any]], w: int) -> dict[str, int]:
-    """Frames with no lane, with lanes on one side of the centre only, and on both sides."""
+    """Frames with no lane, with lanes on one side of the centre only, and on both (at the agent row)."""
+    y = mdp.agent_row(w, 40)  # the row CacheWriter stores the lane quantities at
     none = one = both = 0
     for lanes in frames_lanes:
-        sides = {bool(lane[0][0] < w / 2) for lane in lanes}
-        none += not sides
-        one += len(sides) == 1
-        both += len(sides) == 2
+        left, right = metrics.sides_at_row(lanes, y, w)
+        none += not lanes
+        one += bool(lanes) and not (left and right)
+        both += bool(left and right)
     return {"frames_without_lanes": none, "frames_one_side": one, "frames_both_sides": both}
 
 

@@ -193,6 +193,51 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
     for sc in r["synthetic"]:
         add(f"- [synthetic {sc}](perception/synthetic-{sc}.png)")
     add("")
+    add(NOTES)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
     return out
+
+
+NOTES = """## How the backends work, and what they get wrong
+
+- **Lanes, `hough`** (`envs/perception/hough.py`, `lane_fit.py`, `road_model.py`): at the source resolution
+  (frames wider than 960 px are downscaled), max(R, G) so white and yellow paint are both bright, contrast
+  stretched over the search rows (so a night frame of mean luma 6/255 works like a day frame), the "ridge"
+  (pixel minus its row neighbourhood mean), Canny, HoughLinesP. The segments are grouped by where their ray from
+  the vanishing point meets the bottom row — so the dashes of one line vote together across the gaps — and the
+  ego pair is the nearest group on each side of the centre whose crossing is a plausible vanishing point; each
+  line is then followed up the image band by band (bends). Finally the lines are refitted as one flat road:
+  every line is u = A + B·d + C/d (d = rows below the horizon; the road's heading A and bend C are shared, B is
+  the line's place across the road), so a weak dashed line takes the bend of the strong solid ones. Lines
+  beyond the ego pair are kept only in left/right pairs (a lone outer line tilts θ_lane on a straight road).
+- **Lanes, `twinlitenet`**: the same fit on the segments of TwinLiteNet's lane mask. It is 5–10× slower on this
+  CPU, does not see the rendered dashes of the synthetic clips at all (it marks only their solid edges), and
+  on `desert.mp4` it mostly misses the white right edge line, so `hough` is the lane backend of the real stack.
+- **Objects, `yolo`**: any YOLO-style N×(5+C) ONNX output (YOLO-Fastest's objectness·p(class) columns by
+  default, YOLOv5-style conditional scores and pixel boxes as options), kept for the six road-user classes at
+  score ≥ 0.4, per-class NMS at IoU 0.45, boxes into the w×w frame; the segmentation map is the filled boxes,
+  instance id k for the k-th nearest box (bottom edge lowest), nearer boxes painted over farther ones.
+  YOLO-Fastest finds the near cars of the udacity footage at 0.7–0.95, but almost nothing at night
+  (`night.mp4`: tail-lights in the dark) and little on the flat-shaded rendered vehicles.
+- **Depth, `ground-plane`**: Z = f·h/(v − v0) with the horizon v0 from the ego pair's vanishing point (near
+  tangents), an exponential moving average over the frames (run in frame order, after the workers), held where
+  no pair is found; objects take the depth of their box's bottom row. Normalised to the bottom row as the
+  synthetic ground truth is, so camera height and field of view only matter with `near_m`. It is a flat-road
+  prior: hills (`desert.mp4`) and anything standing off the road are wrong by construction.
+- **Depth, `onnx`**: a user's model (disparity or depth output), normalised per frame; tested here only on a
+  hand-made ONNX graph, since no depth model could be shared.
+
+Known failure modes visible in the contact sheets: the headlight reflections on the left of `night.mp4` are
+sometimes taken as an outer lane line; on `udacity_test_video.mp4` a few frames lose the right dashed line, and
+θ_lane is then the angle of the left lines alone (as the paper defines it); the synthetic clips' big trucks
+alongside hide the ego lines in their first frames. A frame with lanes on one side only takes the fallback for
+the other side (l_lane = 0.2w or r_lane = 0.8w); `perceive` prints how many frames did. The option
+`lanes.hold=N` (`--set lanes.hold=3`) keeps a side's last lane for N frames when it is lost; all numbers above
+are without it.
+
+Reproduce: `videodrive perceive --evaluate --frames 600` (about 8 minutes on the 2-core machine; caches go to
+the cache directory and are reused), `pytest tests/benchmarks/test_perception_bench.py --benchmark-only -s`
+for the speed targets, `videodrive perceive VIDEO --detector MODEL.onnx --bench` for one clip. Timings are on a
+shared 2-core machine and vary by ±15 % from run to run.
+"""

@@ -39,7 +39,7 @@ class TwinLiteNetLanes(SegmentLanes):
     """
 
     name = "twinlitenet"
-    version = 1
+    version = 2
     summary = "TwinLiteNet ONNX lane-line mask → polylines"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,
