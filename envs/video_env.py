@@ -117,7 +117,7 @@ class VideoDriveEnv(gym.Env):
         self._done = False
         self._episode_span = (start, start + 1)
         self._m = self._intersection(self._x, start, theta)
-        info = self._info(self._m, self._m, None)
+        info = self._info(self._m, self._m, None, mdp.lane_centre(self._lanes.xs[start], self._x, self.w))
         return self._observation(), info
 
     def step(self, action):
@@ -151,8 +151,7 @@ class VideoDriveEnv(gym.Env):
         self._frame, self._x, self._f, self._theta, self._m = i_new, x_new, f_new, theta_new, m_new
         self._episode_span = (self._episode_span[0], i_new + 1)
         self._done = terminated or truncated
-        info = self._info(m_old, m_new, reason)
-        info["l_prime"] = l_prime
+        info = self._info(m_old, m_new, reason, l_prime)
         return self._observation(), reward, terminated, truncated, info
 
     def render(self):
@@ -195,7 +194,7 @@ class VideoDriveEnv(gym.Env):
         s = layout.Scalars(self._x, self._f, self._theta, self._left[i], self._right[i], self._theta_lane[i])
         return {"map": np.array(self._maps[i]), "scalars": layout.encode_scalars(s, self.w, self.f_max)}
 
-    def _info(self, m: float, m_new: float, reason: str | None) -> dict[str, Any]:
+    def _info(self, m: float, m_new: float, reason: str | None, l_prime: float) -> dict[str, Any]:
         i = self._frame
         return {
             "M": m,
@@ -203,7 +202,7 @@ class VideoDriveEnv(gym.Env):
             "theta_lane": self._theta_lane[i],
             "l_lane": self._left[i],
             "r_lane": self._right[i],
-            "l_prime": mdp.lane_centre(self._lanes.xs[i], self._x, self.w),
+            "l_prime": l_prime,
             "x": self._x,
             "f": self._f,
             "theta": self._theta,
