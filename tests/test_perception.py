@@ -221,6 +221,18 @@ def test_metrics():
     assert match_boxes(np.array([[0, 0, 10, 10], [50, 50, 60, 60]]), np.array([[1, 1, 10, 10]])) == (1, 2, 1)
 
 
+def test_theta_lane_over_one_band_drops_the_lanes_extent_but_not_which_lanes():
+    rows = np.linspace(223.0, 137.0, 12)
+    curve = lambda x0, b: np.stack([x0 + b * (223.0 - rows) + 0.004 * (223.0 - rows) ** 2, rows], 1)  # noqa: E731
+    truth = [curve(30.0, 0.5), curve(84.0, 0.2), curve(136.0, -0.1), curve(190.0, -0.4)]
+    seen = [lane[:7] for lane in truth]  # exactly the truth's lines, seen only two thirds of the way up
+    s = score_lanes(seen, truth, Y_AGENT, W)
+    assert s.theta_env > 2.0  # the chords of shorter lanes on a curve lean less
+    assert s.theta_band == pytest.approx(0.0, abs=1e-6)
+    lopsided = score_lanes([seen[1], seen[3]], truth, Y_AGENT, W)  # which lanes still counts
+    assert lopsided.theta_band > 5.0
+
+
 # ------------------------------------------------------------ cache builds
 class TestBuildCache:
     def test_build_then_hit(self, road, detector, tmp_cache):

@@ -22,25 +22,26 @@ W = 224
 Y_AGENT = mdp.agent_row(W, 40)
 
 
-def score(frames, truths) -> tuple[float, float, float]:
-    """(median position error px, median ego-lane θ error °, share of ground-truth ego lines matched)."""
+def score(frames, truths) -> tuple[float, float, float, float]:
+    """Medians of position error (px), ego-lane θ error (°) and θ_lane error over one band (°); share of ego lines matched."""
     hough = make_backend("lanes", "hough", W)
-    pos, ang, missed = [], [], 0
+    pos, ang, band, missed = [], [], [], 0
     for frame, truth in zip(frames, truths):
         s = score_lanes(hough.track(hough.find(frame)), truth, Y_AGENT, W)
         pos += s.position
         missed += s.missed
+        band.append(s.theta_band)
         if s.angle is not None:
             ang.append(s.angle)
-    return float(np.median(pos)), float(np.median(ang)), len(pos) / (len(pos) + missed)
+    return float(np.median(pos)), float(np.median(ang)), float(np.median(band)), len(pos) / (len(pos) + missed)
 
 
 @pytest.mark.parametrize("scenario", ["straight-day", "curved-day"])
 def test_hough_lanes_on_generated_frames(scenario):
     clip = list(itertools.islice(synth.iter_clip(scenario, frames=250), 100, 250))  # after the start-up traffic
     frames = [cv2.cvtColor(img, cv2.COLOR_RGB2BGR) for img, _, _ in clip]
-    position, angle, matched = score(frames, [truth.lanes for _, truth, _ in clip])
-    assert position <= 3.0 and angle <= 3.0, (position, angle)
+    position, angle, band, matched = score(frames, [truth.lanes for _, truth, _ in clip])
+    assert position <= 3.0 and angle <= 3.0 and band <= 3.0, (position, angle, band)
     assert matched >= 0.6, matched
 
 
@@ -50,6 +51,6 @@ def test_hough_lanes_on_the_builtin_clips(scenario, session_cache):
     gt = synth.builtin(scenario, w=W, cache_dir=session_cache)
     n = 600
     frames = itertools.islice(video_io.iter_frames(gt.video_path), n)
-    position, angle, matched = score(frames, (gt.lanes(i) for i in range(n)))
-    assert position <= 3.0 and angle <= 3.0, (position, angle)
+    position, angle, band, matched = score(frames, (gt.lanes(i) for i in range(n)))
+    assert position <= 3.0 and angle <= 3.0 and band <= 3.0, (position, angle, band)
     assert matched >= 0.6, matched

@@ -101,6 +101,7 @@ class LaneTally:
     missed: int = 0
     angle: list[float] = field(default_factory=list)
     theta_env: list[float] = field(default_factory=list)
+    theta_band: list[float] = field(default_factory=list)
     no_lane: int = 0
     frames: int = 0
     seconds: float = 0.0
@@ -111,11 +112,12 @@ class LaneTally:
         if s.angle is not None:
             self.angle.append(s.angle)
         self.theta_env.append(s.theta_env)
+        self.theta_band.append(s.theta_band)
         self.no_lane += not found
         self.frames += 1
 
     def row(self) -> dict[str, Any]:
-        pos, ang, env = np.array(self.position), np.array(self.angle), np.array(self.theta_env)
+        pos, ang, env, band = (np.array(v) for v in (self.position, self.angle, self.theta_env, self.theta_band))
         q = lambda a, p: float(np.percentile(a, p)) if len(a) else float("nan")  # noqa: E731
         return {
             "frames": self.frames,
@@ -127,6 +129,8 @@ class LaneTally:
             "angle_p90": q(ang, 90),
             "theta_env_median": q(env, 50),
             "theta_env_p90": q(env, 90),
+            "theta_band_median": q(band, 50),
+            "theta_band_p90": q(band, 90),
             "no_lane": self.no_lane,
             "ms_per_frame": 1e3 * self.seconds / max(1, self.frames),
         }

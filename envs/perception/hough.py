@@ -33,12 +33,13 @@ class HoughLanes(SegmentLanes):
     ``hough_threshold`` (votes, 15); ``hough_gap`` (the longest gap, as a
     fraction of the height, that joins collinear pieces into one segment:
     dashes of one line, 0.02); ``hold`` (frames a side without a lane
-    keeps its last one, 0); and the fit's ``top``, ``bottom``, ``max_lanes``,
+    keeps its last one, 0); ``grid_fill``/``grid_symmetric`` (the lane
+    grid, :mod:`~videodrive.envs.perception.lane_grid`, both on); and the fit's ``top``, ``bottom``, ``max_lanes``,
     ``points``, ... (see :class:`~videodrive.envs.perception.lane_fit.FitParams`).
     """
 
     name = "hough"
-    version = 2
+    version = 3
     summary = "model-free Canny + Hough lane lines at the source resolution"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,

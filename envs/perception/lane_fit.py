@@ -29,6 +29,7 @@ import numpy as np
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.perception import road_model
 from videodrive.envs.perception.base import LaneBackend
+from videodrive.envs.perception.lane_grid import LaneGrid
 
 
 @dataclass(frozen=True)
@@ -529,16 +530,25 @@ class SegmentLanes(LaneBackend):
 
     A subclass implements :meth:`segments`; this class fits them
     (:class:`LaneFitter`, options of :class:`FitParams`), scales the polylines
-    to w×w and, in frame order, applies the ``hold`` filter (:class:`LaneHold`).
+    to w×w and, in frame order, applies the ``hold`` filter (:class:`LaneHold`)
+    and the lane grid (:class:`~videodrive.envs.perception.lane_grid.LaneGrid`:
+    ``grid_fill`` fills lines missed between found ones, ``grid_symmetric``
+    keeps the lines in pairs mirrored about the ego lane).
     """
 
-    defaults: dict[str, Any] = {**FitParams.defaults(), "hold": 0}
+    defaults: dict[str, Any] = {**FitParams.defaults(), "hold": 0, "grid_fill": True, "grid_symmetric": True}
 
     def __init__(self, w: int, **options: Any):
         super().__init__(w, **options)
         self.params = FitParams.from_options(self.options)
         self._fitters: dict[tuple[int, int], LaneFitter] = {}
         self._hold = LaneHold(w, self.options["hold"])
+        for key in ("grid_fill", "grid_symmetric"):
+            if not isinstance(self.options[key], bool):
+                raise ConfigError(f"lane option {key}={self.options[key]!r} must be true or false")
+        self._grid = LaneGrid(
+            w, fill=self.options["grid_fill"], symmetric=self.options["grid_symmetric"], max_lanes=self.params.max_lanes,
+        )
 
     def segments(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """Line segments (N×4: x1, y1, x2, y2) of a BGR frame, and the (width, height) of their image."""
@@ -556,5 +566,5 @@ class SegmentLanes(LaneBackend):
         return to_working_frame(self.fitter(size).fit(segs), size[0], size[1], self.w)
 
     def track(self, lanes: list[np.ndarray]) -> list[np.ndarray]:
-        """Hold a side's last lane for ``hold`` frames when it is not found (frame order)."""
-        return self._hold(lanes)
+        """Frame order: hold a side's last lane for ``hold`` frames when it is lost, then the lane grid."""
+        return self._grid(self._hold(lanes))

@@ -51,13 +51,16 @@ class LaneScore:
     error| (degrees) of the frame's ego lane (mean angle of its two lines,
     ours clipped to the rows the ground truth covers); ``theta_env`` |θ_lane
     error| of the frame as the env sees it (mean over all lanes each side
-    reports; ours against the ground truth's).
+    reports; ours against the ground truth's); ``theta_band`` the same with
+    every lane of both sides cut to one band of rows, the rows all of our
+    lanes and the ground truth's cover (see :func:`band_theta_error`).
     """
 
     position: list[float]
     missed: int
     angle: float | None
     theta_env: float
+    theta_band: float
 
 
 def _clip_rows(lane: np.ndarray, lo: float, hi: float, k: int = 8) -> np.ndarray | None:
@@ -100,7 +103,30 @@ def score_lanes(found: Sequence[np.ndarray], truth: Sequence[np.ndarray], y: flo
         else:
             angle = abs(float(np.mean(ours)) - float(np.mean(theirs)))
     theta_env = abs(mdp.frame_lane_angle(list(found)) - mdp.frame_lane_angle(list(truth)))
-    return LaneScore(position, missed, angle, theta_env)
+    return LaneScore(position, missed, angle, theta_env, band_theta_error(found, truth, theta_env))
+
+
+def band_theta_error(found: Sequence[np.ndarray], truth: Sequence[np.ndarray], theta_env: float) -> float:
+    """|θ_lane error| of a frame with every lane, ours and the truth's, cut to the rows all of them cover.
+
+    A lane's angle is that of its near-to-far chord, so on a curve it depends
+    on how far up the lane runs: the generator draws its lines to 60 m,
+    a detector stops where it stops seeing them. Over one band of rows that
+    difference drops out and what is left is the error of the lanes found
+    (their positions, and which of the road's lines they are). A frame
+    without lanes, or whose lanes share fewer than 4 rows, keeps its plain
+    ``theta_env``.
+    """
+    if not found or not truth:
+        return theta_env
+    lanes = [*found, *truth]
+    lo = max(float(lane[:, 1].min()) for lane in lanes)
+    hi = min(float(lane[:, 1].max()) for lane in lanes)
+    if hi - lo < 4.0:
+        return theta_env
+    ours = [_clip_rows(lane, lo, hi) for lane in found]
+    theirs = [_clip_rows(lane, lo, hi) for lane in truth]
+    return abs(mdp.frame_lane_angle(ours) - mdp.frame_lane_angle(theirs))
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:

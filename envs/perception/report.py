@@ -52,17 +52,22 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
         "12 px (unmatched lines are counted as missed, not in the error). *θ_lane error, ego lane*: the mean angle of "
         "the two matched lines against that of the two ground-truth lines, over the rows both cover. "
         "*θ_lane error, env*: θ_lane as each cache gives it to the env (mean over all the lanes it holds: the ground "
-        "truth holds all four painted lines, a backend what it found)."
+        "truth holds all four painted lines to 60 m, a backend what it found, as far as it found it). "
+        "*θ_lane error, env, one band*: the same with every lane of both cut to the rows all of them cover — a lane's "
+        "angle is that of its near-to-far chord, so on a curve it depends on how far up the lane runs, and the "
+        "generator draws its lines to 60 m while a detector stops where it stops seeing them; over one band that "
+        "drops out and what is left is the error of the lanes found (where they are, and which of the road's lines "
+        "they are). The first is what the env gets; the second is the error of the perception."
     )
     add("")
-    add("| clip | lanes | ego lines matched | position error median / p90 (px) | θ_lane error ego lane median / p90 (°) | θ_lane error env median / p90 (°) | frames without lane | ms/frame |")
-    add("|---|---|---|---|---|---|---|---|")
+    add("| clip | lanes | ego lines matched | position error median / p90 (px) | θ_lane error ego lane median / p90 (°) | θ_lane error env median / p90 (°) | θ_lane error env, one band median / p90 (°) | frames without lane | ms/frame |")
+    add("|---|---|---|---|---|---|---|---|---|")
     for sc, res in r["synthetic"].items():
         for name, s in res["lanes"].items():
             add(
                 f"| {sc} | {name} | {s['matched']} ({_pct(s['matched_rate'])}) | {_f(s['pos_median'], 2)} / {_f(s['pos_p90'], 2)} "
                 f"| {_f(s['angle_median'], 2)} / {_f(s['angle_p90'], 2)} | {_f(s['theta_env_median'], 2)} / {_f(s['theta_env_p90'], 2)} "
-                f"| {s['no_lane']} | {_f(s['ms_per_frame'])} |"
+                f"| {_f(s.get('theta_band_median'), 2)} / {_f(s.get('theta_band_p90'), 2)} | {s['no_lane']} | {_f(s['ms_per_frame'])} |"
             )
     add("")
     add(
@@ -211,6 +216,17 @@ NOTES = """## How the backends work, and what they get wrong
   every line is u = A + B·d + C/d (d = rows below the horizon; the road's heading A and bend C are shared, B is
   the line's place across the road), so a weak dashed line takes the bend of the strong solid ones. Lines
   beyond the ego pair are kept only in left/right pairs (a lone outer line tilts θ_lane on a straight road).
+- **The lane grid** (`lane_grid.py`, both lane backends, in frame order): at a fixed row the lines of a flat
+  road stay the same distance apart as the road turns, so the clip's line spacing is learned from the gaps
+  seen. A gap of two or three spacings between found lines gets the missed line(s) filled in (the road
+  model's line between two lines is their weighted mean at every row; nothing is added outside the found
+  lines, so l_lane and r_lane do not move), and only lines in pairs mirrored about the ego lane are kept
+  (lines off the grid, such as a shoulder's edge, go): a set lopsided about the car tilts θ_lane by 10° and
+  more on a curve. The spacing is learned from the ego lane's width (the gap between the nearest lines left
+  and right of the car), the narrowest common one, since a missed ego line makes it two lanes wide. On a
+  two-lane road with the car in the right lane (`desert.mp4`) the far road edge has no mirror, so the
+  cache holds the ego lane's two lines and l_lane is the centre line: the oncoming lane counts as off the
+  road. Options `grid_fill` and `grid_symmetric` switch the two steps off.
 - **Lanes, `twinlitenet`**: the same fit on the segments of TwinLiteNet's lane mask. It is 5–10× slower on this
   CPU, does not see the rendered dashes of the synthetic clips at all (it marks only their solid edges), and
   on `desert.mp4` it mostly misses the white right edge line, so `hough` is the lane backend of the real stack.

@@ -33,13 +33,14 @@ class TwinLiteNetLanes(SegmentLanes):
 
     Options: ``model`` (path, required); ``runtime`` ("opencv" or
     "onnxruntime"); ``output`` (name of the lane output, "lanes"); ``hold``
-    (frames a side without a lane keeps its last one, 0); and the fit's
+    (frames a side without a lane keeps its last one, 0); ``grid_fill``/``grid_symmetric``
+    (the lane grid, :mod:`~videodrive.envs.perception.lane_grid`, both on); and the fit's
     ``top``, ``bottom``, ``max_lanes``, ``points``, ... (see
     :class:`~videodrive.envs.perception.lane_fit.FitParams`).
     """
 
     name = "twinlitenet"
-    version = 2
+    version = 3
     summary = "TwinLiteNet ONNX lane-line mask → polylines"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,
