@@ -41,7 +41,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "test_fraction": 0.2,  # share of chunks labelled test (seeded split)
     "split_seed": 0,  # seed of the train/test split of the chunks
     # perception
-    "perception": "auto",  # "auto": an existing cache of the video, else a null one; or a perception config dict
+    "perception": "auto",  # "auto": an existing cache of the video, else the model-free one (Hough lanes); or a config dict
     "cache_dir": None,  # perception cache directory (None: $VIDEODRIVE_CACHE_DIR or ~/.cache/videodrive)
 }
 

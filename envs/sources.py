@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -10,7 +11,7 @@ from typing import Any
 from videodrive.envs import cache as cache_mod
 from videodrive.envs.cache import PerceptionCache
 from videodrive.envs.errors import CacheError, ConfigError
-from videodrive.envs.perception import NULL_PERCEPTION, build_cache
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, PerceptionWarning, build_cache
 
 SYNTHETIC_PREFIX = "synthetic:"
 
@@ -27,8 +28,10 @@ def open_source(
     * ``"synthetic:<scenario>"``: the built-in synthetic clip and its exact
       ground truth (generated on first use, then reused).
     * a video path with ``perception="auto"``: an existing cache of that video
-      at frame size ``w`` (ground truth first, else the newest), else a null
-      cache (no objects, no lanes: the paper's fallbacks) is built.
+      at frame size ``w`` (ground truth first, else the newest), else one is
+      built with :data:`~videodrive.envs.perception.MODEL_FREE_PERCEPTION`
+      (Hough lanes and ground-plane depth, no objects: a detector is a model
+      file the user names in a perception config), with a warning that says so.
     * a video path with a perception config dict: that cache, built if missing.
     """
     root = Path(cache_dir) if cache_dir is not None else cache_mod.default_cache_dir()
@@ -41,13 +44,21 @@ def open_source(
     if perception != "auto":
         return build_cache(video, perception, w=w, cache_dir=root)
     if not Path(video).is_file():
-        return build_cache(video, NULL_PERCEPTION, w=w, cache_dir=root)  # raises the clear missing-file error
+        return build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # raises the clear missing-file error
     sha = cache_mod.file_sha256(video)
     for path in _rank(cache_mod.find_caches(root, sha)):
         cache = PerceptionCache.open(path, video_sha=sha)
         if cache.w == w:
             return cache
-    return build_cache(video, NULL_PERCEPTION, w=w, cache_dir=root)
+    cache = build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # a bad video raises its clear error here
+    warnings.warn(
+        f"{video} had no perception cache yet: built one with the model-free backends (Hough lanes, "
+        "ground-plane depth) and no object detector, so nothing can be hit; run `videodrive perceive VIDEO "
+        "--detector MODEL.onnx` or pass perception={'objects': {'name': 'yolo', 'model': ...}, ...} for boxes",
+        PerceptionWarning,
+        stacklevel=3,
+    )
+    return cache
 
 
 def _rank(paths: list[Path]) -> list[Path]:

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -14,6 +15,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import videodrive.envs  # noqa: F401
 from videodrive.envs import VIDEO_DRIVE_ID, layout, mdp
 from videodrive.envs.errors import ActionError, CacheError, ConfigError, ResetNeeded, VideoError, VideoNotFoundError
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, NULL_PERCEPTION, PerceptionWarning, canonical_perception
 from tests.toy import STRAIGHT_LANES, write_toy_clip
 
 STRAIGHT = 8  # angle index of 90°
@@ -270,9 +272,24 @@ def test_cache_from_another_schema_version(toy):
 
 
 def test_real_clip_with_null_perception_uses_the_fallbacks(shared_data, tmp_cache):
-    env = make(shared_data / "videos" / "solidWhiteRight.mp4", tmp_cache)
+    env = make(shared_data / "videos" / "solidWhiteRight.mp4", tmp_cache, perception=NULL_PERCEPTION)
     gym_check_env(env.unwrapped)
     sb3_check_env(env.unwrapped)
     _, info = env.reset(seed=0)
     assert (info["l_lane"], info["r_lane"], info["theta_lane"]) == pytest.approx((44.8, 179.2, 90.0))
     assert env.unwrapped.n_frames == 221
+
+
+def test_a_real_clip_without_a_cache_gets_the_model_free_perception(shared_data, tmp_cache):
+    video = shared_data / "videos" / "solidWhiteRight.mp4"
+    with pytest.warns(PerceptionWarning, match="had no perception cache yet.*no object detector"):
+        env = make(video, tmp_cache)
+    cache = env.unwrapped.cache
+    assert cache.meta["perception"] == canonical_perception(MODEL_FREE_PERCEPTION)
+    assert cache.meta["stats"]["frames_both_sides"] >= 200  # lanes on both sides of nearly every frame
+    _, info = env.reset(seed=0)
+    assert info["l_lane"] != pytest.approx(44.8) and info["r_lane"] != pytest.approx(179.2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = make(video, tmp_cache)  # the cache is there now: no warning, same cache
+    assert again.unwrapped.cache.path == cache.path

@@ -2,6 +2,7 @@
 
 * :func:`build_cache` — the cache of a video under a perception config (built once, then opened);
 * :data:`NULL_PERCEPTION` — nothing perceived (the paper's fallbacks everywhere);
+* :data:`MODEL_FREE_PERCEPTION` — what needs no model file (Hough lanes, ground-plane depth, no objects);
 * :func:`canonical_perception` — a config with every default filled in (the cache key);
 * the backends: :mod:`.yolo` (objects), :mod:`.hough` and :mod:`.twinlitenet` (lanes),
   :mod:`.ground_plane` and :mod:`.onnx_depth` (depth); their interface is in :mod:`.base`.
@@ -10,6 +11,7 @@
 from videodrive.envs.perception.base import (
     DEPTH_BACKENDS,
     LANE_BACKENDS,
+    MODEL_FREE_PERCEPTION,
     NULL_PERCEPTION,
     OBJECT_BACKENDS,
     canonical_perception,
@@ -20,6 +22,7 @@ from videodrive.envs.perception.pipeline import PerceptionWarning, build_cache, 
 __all__ = [
     "DEPTH_BACKENDS",
     "LANE_BACKENDS",
+    "MODEL_FREE_PERCEPTION",
     "NULL_PERCEPTION",
     "OBJECT_BACKENDS",
     "PerceptionWarning",

@@ -167,9 +167,12 @@ REGISTRIES: dict[str, dict[str, type[Backend]]] = {
     "depth": DEPTH_BACKENDS,  # type: ignore[dict-item]
 }
 
-#: What the env builds for a video that has no cache yet (nothing perceived;
-#: every frame takes the paper's fallbacks).
+#: Nothing perceived: every frame takes the paper's fallbacks.
 NULL_PERCEPTION: dict[str, Any] = {"objects": "none", "lanes": "none", "depth": "none"}
+
+#: What the env builds for a video that has no cache yet: the backends that need no model file
+#: (Canny + Hough lanes, the ground-plane depth prior); no objects, since a detector is a file the user gives.
+MODEL_FREE_PERCEPTION: dict[str, Any] = {"objects": "none", "lanes": "hough", "depth": "ground-plane"}
 
 
 def register(cls: B) -> B:
