@@ -121,9 +121,9 @@ class LaneGrid:
 
     Call it on each frame's lanes (w×w, near to far) in frame order.
     ``fill`` and ``symmetric`` switch the two steps (see the module text);
-    ``max_lanes`` bounds the kept set; the spacing is the one of the gaps
-    seen in the last ``window`` frames, measured at row ``row`` (a share of
-    w; the default is the env's agent row).
+    ``max_lanes`` bounds the kept set; the spacing is learned from the
+    ego-lane widths of the last ``window`` frames, measured at row ``row`` (a
+    share of w; the default is about the env's agent row).
     """
 
     def __init__(
