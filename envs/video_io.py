@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 
 from videodrive.envs.errors import VideoError, VideoNotFoundError
+from videodrive.envs.mp4_boxes import presented_frames
 
 
 def open_video(path: str | os.PathLike[str]) -> cv2.VideoCapture:
@@ -47,13 +48,17 @@ def iter_frames(path: str | os.PathLike[str]) -> Iterator[np.ndarray]:
     """Yield every frame of a video (BGR uint8 at the source size), in order.
 
     Raises :class:`VideoError` when the video has no decodable frame at all, and
-    when decoding stops well before the number of frames the container
-    announces (a video that fails part-way), naming the frame.
+    when decoding stops before the end (a video that fails part-way), naming the
+    frame. The end is the number of frames an MP4/MOV presents, read from its
+    sample table and edit list (:func:`~videodrive.envs.mp4_boxes.presented_frames`),
+    so any shortfall counts; for other containers it is the frame count the
+    container announces, and only a shortfall beyond 10 % counts.
     """
     cap = open_video(path)
-    announced = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
     n = 0
     try:
+        announced = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        presented = presented_frames(path)  # None: not an MP4 whose frame count it can read
         while True:
             ok, frame = cap.read()
             if not ok or frame is None:
@@ -64,10 +69,15 @@ def iter_frames(path: str | os.PathLike[str]) -> Iterator[np.ndarray]:
         cap.release()
     if n == 0:
         raise VideoError(f"video {path} has no decodable frames (zero-frame or empty video); give a video with frames")
-    # Containers often announce more frames than decode (MP4 edit lists trim samples: the shared
-    # desert.mp4 announces 675 and decodes 627, night.mp4 1118 and 1079); a shortfall beyond 10 %
-    # is taken for a file that fails part-way.
-    if announced > 0 and n < announced - max(5, announced // 10):
+    if presented is not None and n < presented:
+        raise VideoError(
+            f"video {path} failed to decode at frame {n} of the {presented} it presents (by its MP4 sample "
+            "table and edit list); the file is truncated or corrupted: re-encode or re-download it"
+        )
+    # Otherwise the announced count is all there is, and containers may announce more frames than
+    # decode (MP4 edit lists trim samples: the shared desert.mp4 announces 675 and presents 627), so
+    # only a shortfall beyond 10 % is taken for a file that fails part-way.
+    if presented is None and announced > 0 and n < announced - max(5, announced // 10):
         raise VideoError(
             f"video {path} failed to decode at frame {n} of the {announced} it announces; the file is "
             "truncated or corrupted: re-encode or re-download it"
