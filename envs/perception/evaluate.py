@@ -170,6 +170,10 @@ class BoxTally:
         }
 
 
+#: Lane variants scored on the synthetic clips only: the Hough backend without the lane grid, to show what it does.
+SYNTHETIC_ONLY_LANES: dict[str, Any] = {"hough, no lane grid": {"name": "hough", "grid_fill": False, "grid_symmetric": False}}
+
+
 def score_synthetic(scenario: str, models: Models, frames: int, cache_dir: Path, progress: Callable[[str], None]) -> dict[str, Any]:
     """Perceive the first ``frames`` frames of a built-in synthetic clip's mp4 with every backend; score them."""
     from videodrive.envs import synth
@@ -178,7 +182,8 @@ def score_synthetic(scenario: str, models: Models, frames: int, cache_dir: Path,
     video = gt.video_path
     info = video_io.video_info(video)
     y_agent = float(gt.meta["y_agent"])
-    lanes = {name: Backends.build({"lanes": spec}, W).lanes for name, spec in models.lane_specs().items()}
+    specs = {**models.lane_specs(), **SYNTHETIC_ONLY_LANES}
+    lanes = {name: Backends.build({"lanes": spec}, W).lanes for name, spec in specs.items()}
     dets = {name: Backends.build({"objects": {"name": "yolo", "model": str(p)}}, W).objects for name, p in models.detectors.items()}
     for b in [*lanes.values(), *dets.values()]:
         b.prepare(info)

@@ -57,7 +57,8 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
         "angle is that of its near-to-far chord, so on a curve it depends on how far up the lane runs, and the "
         "generator draws its lines to 60 m while a detector stops where it stops seeing them; over one band that "
         "drops out and what is left is the error of the lanes found (where they are, and which of the road's lines "
-        "they are). The first is what the env gets; the second is the error of the perception."
+        "they are). The first is what the env gets; the second is the error of the perception. *hough, no lane grid*: the "
+        "same backend with the lane grid (see below) switched off, to show what the grid does."
     )
     add("")
     add("| clip | lanes | ego lines matched | position error median / p90 (px) | θ_lane error ego lane median / p90 (°) | θ_lane error env median / p90 (°) | θ_lane error env, one band median / p90 (°) | frames without lane | ms/frame |")
