@@ -9,7 +9,7 @@ from helpers import onnx_models
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.perception.base import Detections, make_backend
 from videodrive.envs.perception.coco import ANIMAL_CLASSES, OBSTACLE_CLASSES, class_name
-from videodrive.envs.perception.object_track import ObjectTracker
+from videodrive.envs.perception.object_track import ObjectTracker, tracker_confidence
 
 W = 224
 TRUCK = np.array([[90.0, 100.0, 134.0, 150.0]], np.float32)
@@ -38,6 +38,15 @@ class TestObjectTracker:
             tracked(det(TRUCK, 0.6))
         out = tracked(det(TRUCK + 1.0, 0.2))  # the same truck, seen only faintly
         assert len(out) == 1 and out.scores[0] == pytest.approx(0.2)
+
+    def test_a_track_started_just_above_the_threshold_is_kept_by_faint_boxes(self):
+        # ByteTrack confirms a new track only by a match of IoU·confidence >= 0.3: on raw scores a truck seen at
+        # 0.35 and then at 0.15 (rainy.mp4) was never confirmed; relative confidences keep it.
+        tracker = ObjectTracker(W, 0.3)
+        assert [len(tracker(det(TRUCK, 0.35))) for _ in range(3)] == [1, 1, 1]
+        faint = [tracker(det(TRUCK + 0.5 * k, 0.15)) for k in range(20)]
+        assert all(len(d) == 1 and d.scores[0] == pytest.approx(0.15) for d in faint)
+        assert tracker_confidence(np.array([0.15, 0.3, 0.6]), 0.3).tolist() == pytest.approx([0.5, 1.0, 1.0])
 
     def test_boxes_stay_inside_the_frame(self):
         tracker = ObjectTracker(W, 0.3, hold=5)

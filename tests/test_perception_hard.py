@@ -18,6 +18,7 @@ from videodrive.envs.perception import build_cache
 from videodrive.envs.perception.base import make_backend
 from videodrive.envs.perception.coco import ANIMAL_CLASSES
 from videodrive.envs.perception.crop import apply_crop, resolve_crop
+from videodrive.envs.perception.obstacles import box_ahead
 
 pytestmark = pytest.mark.shared
 W = 224
@@ -93,3 +94,17 @@ def test_an_animal_on_the_road_is_kept(shared_data):
 
     assert any(c in ANIMAL_CLASSES for c in in_lane({}))
     assert not in_lane({"classes": sorted(ROAD_USER_CLASSES)})
+
+
+def test_the_truck_ahead_in_the_rain_is_kept_by_tracking(shared_data):
+    """rainy.mp4, frames 240–479: the truck ahead scores mostly 0.1–0.3; tracking keeps it, the raw threshold loses it."""
+    path = video(shared_data, "rainy")
+    frames = list(itertools.islice(video_io.iter_frames(path), 240, 480))
+    model = str(shared_data / "models" / "yolo-fastest-1.1" / "yolo-fastest-1.1-320.onnx")
+
+    def ahead(spec):
+        b = make_backend("objects", {"name": "yolo", "model": model, **spec}, W)
+        return np.mean([box_ahead(d.boxes, d.classes, W) for d in (b.track(b.detect(f)) for f in frames)])
+
+    untracked, tracked = ahead({"track": False}), ahead({})
+    assert untracked <= 0.15 and tracked >= 0.5

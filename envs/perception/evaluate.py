@@ -441,6 +441,7 @@ def run_evaluation(
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     report = Path(report)
     figures = report.parent / "perception"
+    started = time.perf_counter()
     results: dict[str, Any] = {"data": str(data), "data_source": f"from {found.source}", "frames": frames, "models": {k: str(v) for k, v in models.detectors.items()}}
 
     say("synthetic clips ...")
@@ -506,6 +507,7 @@ def run_evaluation(
     say("env checks ...")
     results["env_checks"] = check_envs(videos, real_config(models, models.lane_specs()[best]), root)
 
+    results["wall_s"] = round(time.perf_counter() - started, 1)
     figures.mkdir(parents=True, exist_ok=True)
     (figures / "results.json").write_text(json.dumps(results, indent=1, default=float))
     write_report(results, report)

@@ -251,6 +251,9 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
         add(f"- [synthetic {sc}](perception/synthetic-{sc}.png)")
     add("")
     add(NOTES)
+    if "wall_s" in r:
+        add(f"This report: `--frames {r['frames']}`, {r['wall_s'] / 60:.1f} min of wall time for the whole evaluation (less when its caches already exist).")
+        add("")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
     return out
@@ -279,8 +282,9 @@ NOTES = f"""## How the backends work, and what they get wrong
   it has been seen {LANE_DEFAULTS['track_confirm']} frames running (`track_confirm`; at the start, or when every line is lost, the frame's
   lines start afresh at once), a lost one is kept {LANE_DEFAULTS['track_hold']} frames (`track_hold`). Raindrop edges, the wiper and a
   seam seen for a frame or two are rejected instead of averaged in. `track=false` switches it off.
-- **Crop** (`crop.py`, `--crop auto|none|x0,y0,x1,y1`, the perception config's `crop`): 32 frames sampled over
-  the first 900 show, per pixel, the gradient present in nearly all of them (the 20th percentile over time);
+- **Crop** (`crop.py`, `--crop auto|none|x0,y0,x1,y1`, the perception config's `crop`): frames spread over the
+  clip (its keyframes, decoded alone with PyAV, when it has at least 8; else about 32 over the first 900, decoded
+  with OpenCV) show, per pixel, the gradient present in nearly all of them (the 20th percentile over time);
   a bar's inner edge is a vertical one over most of the height within 0.2 of the width from a side, a bonnet's
   top a horizontal one over most of the width in the bottom 0.3 of the height. Those parts are cropped before
   anything else sees the frame (the top never: a static sky looks the same), and the box is in the cache's
@@ -306,7 +310,9 @@ NOTES = f"""## How the backends work, and what they get wrong
   class-policy table above — per-class NMS at IoU 0.45, boxes into the w×w frame; in frame order ByteTrack
   (`supervision`) associates them over time: a box below the threshold counts when it continues
   a track (down to {YOLO_DEFAULTS['track_low']}), and a track whose object was missed keeps its predicted box for {YOLO_DEFAULTS['track_hold']} frames (`track`, `track_hold`,
-  `track_low`, `track_match`); the segmentation map is the filled boxes,
+  `track_low`, `track_match`). ByteTrack is given each score relative to the threshold, min(1, s / score): its
+  constants assume sure boxes near 1 (a new track is confirmed only by IoU·score ≥ 0.3), and on YOLO-Fastest's
+  raw scores a truck first seen at 0.35 never got a track. The segmentation map is the filled boxes,
   instance id k for the k-th nearest box (bottom edge lowest), nearer boxes painted over farther ones.
   YOLO-Fastest finds the near cars of the udacity footage at 0.7–0.95, but almost nothing at night
   (`night.mp4`: tail-lights in the dark) and little on the flat-shaded rendered vehicles.
@@ -326,7 +332,7 @@ the other side (l_lane = 0.2w or r_lane = 0.8w); `perceive` prints how many fram
 `lanes.hold=N` (`--set lanes.hold=3`) keeps a side's last lane for N frames when it is lost; all numbers above
 are without it.
 
-Reproduce: `videodrive perceive --evaluate --frames 600` (about 8 minutes on the 2-core machine; caches go to
+Reproduce: `videodrive perceive --evaluate --frames N` (N: the synthetic frames scored, stated above; caches go to
 the cache directory and are reused), `pytest tests/benchmarks/test_perception_bench.py --benchmark-only -s`
 for the speed targets, `videodrive perceive VIDEO --detector MODEL.onnx --bench` for one clip. Timings are on a
 shared 2-core machine and vary by ±15 % from run to run.

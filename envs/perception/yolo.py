@@ -45,7 +45,7 @@ class YoloDetector(ObjectBackend):
     """
 
     name = "yolo"
-    version = 2
+    version = 3  # 3: ByteTrack on relative confidences (object_track.tracker_confidence)
     summary = "YOLO-style ONNX detector (onnxruntime), road users, train and animals, tracked over time (ByteTrack)"
     defaults: dict[str, Any] = {
         "model": None,
