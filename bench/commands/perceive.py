@@ -7,7 +7,8 @@
                               [--set KIND.OPTION=VALUE ...]
                               [--config FILE.json] [--w 224] [--cache-dir DIR] [--workers N]
                               [--overlay OUT.mp4] [--contact-sheet OUT.png] [--bench]
-    videodrive perceive --evaluate [--data DIR] [--frames N] [--scenarios S ...] [--report reports/perception.md]
+    videodrive perceive --evaluate [--data DIR] [--detector MODEL.onnx] [--frames N] [--scenarios S ...]
+                                   [--report reports/perception.md]
 
 A second run with the same video and config opens the cache at once.
 ``--bench`` times a fresh build end to end (mp4 → written cache) and a cache
@@ -40,7 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Decode VIDEO, resize to w×w, run the perception backends and write the cache VideoDrive-v0 reads.",
     )
     p.add_argument("video", nargs="?", type=Path, help="the video file (not needed with --evaluate)")
-    p.add_argument("--detector", default=None, metavar="MODEL.onnx", help="YOLO-style ONNX detector (default: no objects)")
+    p.add_argument("--detector", default=None, metavar="MODEL.onnx", help="YOLO-style ONNX detector (default: no objects; with --evaluate: "
+                   "the detector of the real stack evaluated, default the data folder's YOLO-Fastest-320)")
     p.add_argument("--lanes", default="hough", metavar="{hough,twinlitenet:MODEL.onnx,none}", help="lane backend (default: hough)")
     p.add_argument("--depth", default="ground-plane", metavar="{ground-plane,MODEL.onnx,none}", help="depth backend (default: ground-plane)")
     p.add_argument(
@@ -147,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"data: {data}", flush=True)
         report = run_evaluation(
             data=data, frames=args.frames, report=args.report, cache_dir=args.cache_dir, workers=args.workers,
-            progress=not args.no_progress, scenarios=tuple(args.scenarios),
+            progress=not args.no_progress, scenarios=tuple(args.scenarios), detector=args.detector,
         )
         print(f"wrote {report}")
         return 0

@@ -43,6 +43,7 @@ import numpy as np
 from videodrive.envs import mdp, video_io
 from videodrive.envs.cache import PerceptionCache
 from videodrive.envs.config import DEFAULT_W
+from videodrive.envs.errors import ConfigError
 from videodrive.envs.paths import Found, find_data_dir
 from videodrive.envs.perception import metrics
 from videodrive.envs.perception.base import Backends
@@ -65,17 +66,31 @@ class Models:
     twinlitenet: Path | None
 
     @classmethod
-    def find(cls, data: Path) -> Models:
+    def find(cls, data: Path, detector: str | os.PathLike[str] | None = None) -> Models:
+        """The data folder's models; ``detector`` (a YOLO-style ONNX file of the user's) becomes the main one, ahead of them."""
+        detectors: dict[str, Path] = {}
+        if detector is not None:
+            path = Path(detector).expanduser().resolve()
+            if not path.is_file():
+                raise ConfigError(f"--detector {detector}: no such file; give a YOLO-style ONNX detector (docs/perception.md#models)")
+            detectors[path.stem] = path
         yolo = data / "models" / "yolo-fastest-1.1"
         names = ["yolo-fastest-1.1-320", "yolo-fastest-1.1-416", "yolo-fastest-1.1-xl-320", "yolo-fastest-1.1-xl-416"]
-        detectors = {n.replace("yolo-fastest-1.1", "YF1.1"): yolo / f"{n}.onnx" for n in names if (yolo / f"{n}.onnx").is_file()}
+        for n in names:
+            if (yolo / f"{n}.onnx").is_file() and (yolo / f"{n}.onnx").resolve() not in detectors.values():
+                detectors.setdefault(n.replace("yolo-fastest-1.1", "YF1.1"), yolo / f"{n}.onnx")
         twin = data / "models" / "twinlitenet" / "twinlitenet.onnx"
         return cls(detectors, twin if twin.is_file() else None)
 
     @property
     def main_detector(self) -> Path | None:
-        """The detector of the real perception stack (the fastest one, YOLO-Fastest-320)."""
+        """The detector of the real perception stack: the user's, else the fastest shared one (YOLO-Fastest-320)."""
         return next(iter(self.detectors.values()), None)
+
+    @property
+    def main_name(self) -> str:
+        """The main detector's short name (its key in :attr:`detectors`; "none" without one)."""
+        return next(iter(self.detectors), "none")
 
     def lane_specs(self) -> dict[str, Any]:
         specs: dict[str, Any] = {"hough": "hough"}
@@ -85,7 +100,7 @@ class Models:
 
 
 def real_config(models: Models, lanes: Any) -> dict[str, Any]:
-    """The real perception stack: YOLO-Fastest-320 + ``lanes`` + ground-plane depth."""
+    """The real perception stack: the main detector (YOLO-Fastest-320 by default) + ``lanes`` + ground-plane depth."""
     det = models.main_detector
     return {"objects": {"name": "yolo", "model": str(det)} if det else "none", "lanes": lanes, "depth": "ground-plane"}
 
@@ -428,8 +443,12 @@ def run_evaluation(
     workers: int = 2,
     progress: bool = True,
     scenarios: tuple[str, ...] = ("straight-day", "curved-day", "curved-night"),
+    detector: str | os.PathLike[str] | None = None,
 ) -> Path:
-    """Run every measurement and write the report (and its figures beside it, in ``perception/``)."""
+    """Run every measurement and write the report (and its figures beside it, in ``perception/``).
+
+    ``detector``: a YOLO-style ONNX file to evaluate as the real stack's detector instead of YOLO-Fastest-320.
+    """
     from videodrive.envs.cache import default_cache_dir
     from videodrive.envs.perception.overlay import contact_sheet
     from videodrive.envs.perception.report import write_report
@@ -437,12 +456,13 @@ def run_evaluation(
     say = (lambda m: print(m, flush=True)) if progress else (lambda m: None)
     found = data if isinstance(data, Found) else find_data_dir(data)
     data = found.path
-    models = Models.find(data)
+    models = Models.find(data, detector)
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     report = Path(report)
     figures = report.parent / "perception"
     started = time.perf_counter()
-    results: dict[str, Any] = {"data": str(data), "data_source": f"from {found.source}", "frames": frames, "models": {k: str(v) for k, v in models.detectors.items()}}
+    results: dict[str, Any] = {"data": str(data), "data_source": f"from {found.source}", "frames": frames, "models": {k: str(v) for k, v in models.detectors.items()},
+                               "main_detector": models.main_name}
 
     say("synthetic clips ...")
     results["synthetic"] = {sc: score_synthetic(sc, models, frames, root, say) for sc in scenarios}
@@ -486,22 +506,22 @@ def run_evaluation(
     say("contact sheets ...")
     for v in videos:
         contact_sheet(caches[(v.name, best)], figures / f"{v.stem}.png",
-                      title=f"{v.name}: YOLO-Fastest-320 + {best} lanes + ground-plane depth")
+                      title=f"{v.name}: {models.main_name} + {best} lanes + ground-plane depth")
     for sc in scenarios:
         from videodrive.envs import synth
 
         gt = synth.builtin(sc, w=W, cache_dir=root)
         cache = build_cache(gt.video_path, real_config(models, models.lane_specs()[best]), w=W, cache_dir=root, workers=workers)
         contact_sheet(cache, figures / f"synthetic-{sc}.png", frames=8,
-                      title=f"synthetic {sc} (perceived, not ground truth): YOLO-Fastest-320 + {best} + ground-plane")
+                      title=f"synthetic {sc} (perceived, not ground truth): {models.main_name} + {best} + ground-plane")
 
     say("speed ...")
     swr = next((v for v in videos if v.stem == "solidWhiteRight"), videos[0])
     speed = {}
-    for label, lanes, n in [("YF-320 + hough + ground-plane", "hough", 1), ("YF-320 + hough + ground-plane", "hough", 2)]:
-        speed[f"{label}, {n} worker(s)"] = time_build(swr, real_config(models, lanes), n)
+    for n in (1, 2):
+        speed[f"{models.main_name} + hough + ground-plane, {n} worker(s)"] = time_build(swr, real_config(models, "hough"), n)
     if models.twinlitenet is not None:
-        speed["YF-320 + twinlitenet + ground-plane, 2 worker(s)"] = time_build(swr, real_config(models, models.lane_specs()["twinlitenet"]), 2)
+        speed[f"{models.main_name} + twinlitenet + ground-plane, 2 worker(s)"] = time_build(swr, real_config(models, models.lane_specs()["twinlitenet"]), 2)
     results["speed"] = {"video": swr.name, "runs": speed}
 
     say("env checks ...")

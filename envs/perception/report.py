@@ -32,11 +32,18 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header), *("| " + " | ".join(row) + " |" for row in rows), ""]
 
 
+def _detector_name(r: dict[str, Any]) -> str:
+    """How the report names the real stack's detector: YOLO-Fastest's long name, else the file's stem."""
+    name = r.get("main_detector", "YF1.1-320")
+    return {"YF1.1-320": "YOLO-Fastest 1.1 (320)"}.get(name, f"`{name}` (the detector given with --detector)")
+
+
 def write_report(r: dict[str, Any], out: Path) -> Path:
     """Render the results as Markdown at ``out``."""
     lines: list[str] = []
     add = lines.append
     best = r["best_lanes"]
+    det = _detector_name(r)
     add("# Perception: measured on this machine")
     add("")
     add(
@@ -47,7 +54,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
     )
     add("")
     add(
-        f"**Real perception stack** (what VideoDrive-v0 gets on a real clip): YOLO-Fastest 1.1 (320) for objects, "
+        f"**Real perception stack** (what VideoDrive-v0 gets on a real clip): {det} for objects, "
         f"**{best}** for lanes (the lane backend that found both ego-lane lines most often on the real clips), "
         "and the ground-plane depth prior."
     )
@@ -103,7 +110,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
     add("## Real clips")
     add("")
     add(
-        "Every frame of each clip, perceived end to end (YOLO-Fastest-320 + the lane backend + ground-plane depth). "
+        f"Every frame of each clip, perceived end to end ({det} + the lane backend + ground-plane depth). "
         "*Both ego lines*: frames with a lane on each side of the image centre at the agent row. *θ_lane jumps*: "
         "frames whose θ_lane differs by more than 10° from the previous frame's (a road's direction cannot change that "
         "much in 1/30 s: perception noise), with θ_lane formed, from the same lanes, as the mean angle of all of them "
@@ -155,7 +162,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
         add("")
     add("### Detections")
     add("")
-    add(f"Near obstacles (box at least 0.08·w = 18 px tall) per frame, with YOLO-Fastest-320 as the real stack runs it "
+    add(f"Near obstacles (box at least 0.08·w = 18 px tall) per frame, with {det} as the real stack runs it "
         f"(road users, train and animals, score ≥ {YOLO_DEFAULTS['score']}, ByteTrack) and {best} lanes:")
     add("")
     lines += _table(
@@ -171,7 +178,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
         lines += _table(["clip", "looked for", "frames with it"], [[clip, o["what"], _pct(o["rate"])] for clip, o in r["obstacles"].items()])
     if r.get("policies"):
         clips = list(r["policies"][0]["clips"])
-        add("**Class policy and threshold** (YOLO-Fastest-320; every detection down to 0.1 of every class computed "
+        add(f"**Class policy and threshold** ({det}; every detection down to 0.1 of every class computed "
             "once per clip, then filtered): *obstacle* as above; *any box*: frames with at least one box — on "
             "`desert.mp4` (one distant car near the end) nearly all of them false, on `night.mp4` mostly tail-lights "
             f"and reflections. *tracked*: ByteTrack on (low-score boxes continue a track, a missed obstacle is held "
@@ -199,7 +206,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
             cells.append(", ".join(f"{class_name(b['class'])} {b['score']:.2f}" for b in boxes) or "none")
         add(f"| {img} | " + " | ".join(cells) + " |")
     add("")
-    add("![udacity stills, YOLO-Fastest-320](perception/udacity_stills.png)")
+    add(f"![udacity stills, {det}](perception/udacity_stills.png)")
     add("")
 
     # -------------------------------------------------------------------- speed
@@ -228,7 +235,7 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
     # ---------------------------------------------------------------------- env
     add("## VideoDrive-v0 on the real clips")
     add("")
-    add(f"`gymnasium.make('videodrive/VideoDrive-v0', video=CLIP, perception=<YOLO-Fastest-320 + {best} + ground-plane>)`, "
+    add(f"`gymnasium.make('videodrive/VideoDrive-v0', video=CLIP, perception=<{det} + {best} + ground-plane>)`, "
         "then gymnasium's `check_env` and SB3's `check_env`, then 20 random steps:")
     add("")
     add("| clip | result |")
