@@ -80,6 +80,16 @@ class TestConfig:
         onnx_models.constant_detector(detector, np.stack([onnx_models.yolo_row(0.5, 0.5, 0.1, 0.1, 2, 0.9)]))
         assert cache_location(road, config, cache_dir=tmp_cache)[0] != before
 
+    def test_a_new_auto_crop_search_changes_the_cache_key(self, road, tmp_cache, monkeypatch):
+        from videodrive.envs.perception import pipeline
+
+        auto, fixed = {"lanes": "hough"}, {"lanes": "hough", "crop": "0,0,64,48"}
+        before = {k: cache_location(road, c, cache_dir=tmp_cache)[0] for k, c in (("auto", auto), ("fixed", fixed))}
+        monkeypatch.setattr(pipeline, "AUTO_VERSION", pipeline.AUTO_VERSION + 1)
+        assert cache_location(road, auto, cache_dir=tmp_cache)[0] != before["auto"]
+        assert cache_location(road, fixed, cache_dir=tmp_cache)[0] == before["fixed"]  # a given box is not searched for
+        assert "crop_version" not in cache_location(road, auto, cache_dir=tmp_cache)[2]  # the config itself is unchanged
+
     @pytest.mark.parametrize(
         "config, message",
         [

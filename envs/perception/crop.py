@@ -35,6 +35,9 @@ from videodrive.envs.errors import ConfigError
 
 #: The crop choices: "auto" (found from the video), "none", or an explicit "x0,y0,x1,y1" box in source pixels.
 CROP_MODES: tuple[str, ...] = ("auto", "none")
+#: Version of the "auto" search, part of the cache key of every cache made with ``crop="auto"``: bump it when a
+#: change may find another box (2: frames sampled from the keyframes with PyAV).
+AUTO_VERSION = 2
 #: Frames sampled for "auto": the keyframes when there are at least ``_MIN_KEYFRAMES`` (at most
 #: ``_MOST_KEYFRAMES``), else ``_SAMPLES`` frames spread over at most the first ``_SPAN`` frames.
 _MIN_KEYFRAMES = 8

@@ -27,7 +27,7 @@ from videodrive.envs.config import DEFAULT_AGENT_HEIGHT, DEFAULT_W
 from videodrive.envs.perception import backends as _register_backends  # noqa: F401  (fills the registries)
 from videodrive.envs.perception import metrics
 from videodrive.envs.perception.base import Backends, canonical_perception
-from videodrive.envs.perception.crop import cropped_info
+from videodrive.envs.perception.crop import AUTO_VERSION, cropped_info
 from videodrive.envs.perception.maps import instance_map, nearest_first
 from videodrive.envs.perception.workers import FrameResult, WorkerPool
 
@@ -81,12 +81,17 @@ def lane_stats(frames_lanes: list[list[Any]], w: int, agent_height: float = DEFA
 def cache_location(
     video: str | os.PathLike[str], perception: Mapping[str, Any], *, w: int = DEFAULT_W, cache_dir: str | os.PathLike[str] | None = None
 ) -> tuple[Path, str, dict[str, Any]]:
-    """(cache directory, video sha256, canonical config) of ``video`` under ``perception``; nothing is built."""
+    """(cache directory, video sha256, canonical config) of ``video`` under ``perception``; nothing is built.
+
+    With ``crop="auto"`` the key also holds the version of the crop search (:data:`~videodrive.envs.perception.crop.AUTO_VERSION`),
+    so that a cache cropped by an older search is not reused.
+    """
     video = Path(video)
     config = canonical_perception(perception)
     sha = cache_mod.file_sha256(video)
     root = Path(cache_dir) if cache_dir is not None else cache_mod.default_cache_dir()
-    return cache_mod.cache_path(root, video.stem, sha, config, w), sha, config
+    keyed = {**config, "crop_version": AUTO_VERSION} if config.get("crop") == "auto" else config
+    return cache_mod.cache_path(root, video.stem, sha, keyed, w), sha, config
 
 
 def build_cache(
