@@ -172,12 +172,16 @@ class PerceptionCache:
         video_sha: str | None = None,
         perception: Mapping[str, Any] | None = None,
         w: int | None = None,
+        video_path: str | os.PathLike[str] | None = None,
     ) -> PerceptionCache:
         """Open and validate a cache; raise :class:`CacheError` naming the file and the fix.
 
         Checks the schema version, the checksum of the tables, the size of the
         maps file, and, when given, that it belongs to ``video_sha``, was made
-        with ``perception`` and has frame size ``w``.
+        with ``perception`` and has frame size ``w``. ``video_path``: where that
+        video is now — a cache is found by the video's content, so the file it
+        was built from may have moved or gone; frames are then read from here
+        (:attr:`video_path`; ``meta.json`` is not rewritten).
         """
         path = Path(path)
         fix = f"delete {path} and rebuild it (`videodrive perceive VIDEO` or let the env rebuild it)"
@@ -221,6 +225,8 @@ class PerceptionCache:
         except (OSError, ValueError) as exc:
             raise CacheError(f"perception cache {tables_file} cannot be read ({exc}); {fix}") from None
         maps = np.memmap(maps_file, dtype=np.uint8, mode="r", shape=(n, 2, cw, cw))
+        if video_path is not None:
+            meta["video"]["path"] = str(Path(video_path).resolve())
         return cls(path, meta, tables, maps)
 
     def verify_maps(self) -> None:
@@ -264,7 +270,7 @@ class PerceptionCache:
 
     @property
     def video_path(self) -> Path:
-        """The video this cache was built from (as recorded when it was built)."""
+        """The video this cache's frames are read from: the one it was opened for, else the one it was built from."""
         return Path(self.meta["video"]["path"])
 
     def release(self, start: int, stop: int) -> None:

@@ -48,7 +48,7 @@ def open_source(
         return build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # raises the clear missing-file error
     sha = cache_mod.file_sha256(video)
     for path in _rank(cache_mod.find_caches(root, sha)):
-        cache = PerceptionCache.open(path, video_sha=sha)
+        cache = PerceptionCache.open(path, video_sha=sha, video_path=video)
         if cache.w == w:
             return cache
     cache = build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # a bad video raises its clear error here

@@ -11,7 +11,7 @@ import pytest
 
 from videodrive.bench import cli
 from videodrive.envs import cache as cache_mod
-from videodrive.envs import mdp
+from videodrive.envs import mdp, sources
 from videodrive.envs.errors import ConfigError, ModelError, VideoError
 from videodrive.envs.perception import NULL_PERCEPTION, PerceptionWarning, build_cache, canonical_perception, perceive_frames
 from videodrive.envs.perception.base import Backends, Detections, make_backend
@@ -261,6 +261,24 @@ class TestBuildCache:
         mtime = (cache.path / "meta.json").stat().st_mtime_ns
         again = build_cache(road, config, cache_dir=tmp_cache)  # a hit: opened, not rebuilt (its speed: benchmarks)
         assert again.path == cache.path and (cache.path / "meta.json").stat().st_mtime_ns == mtime
+
+    def test_a_moved_video_hits_its_cache_and_plays_from_where_it_is(self, road, tmp_cache, tmp_path):
+        import gymnasium as gym
+
+        import videodrive.envs  # noqa: F401
+
+        config = {"lanes": "hough", "depth": "ground-plane"}
+        built = build_cache(road, config, cache_dir=tmp_cache)
+        moved = tmp_path / "elsewhere" / "road.mp4"
+        moved.parent.mkdir()
+        road.rename(moved)  # same content, another path; the recorded one is gone
+        for hit in (build_cache(moved, config, cache_dir=tmp_cache), sources.open_source(str(moved), "auto", w=W, cache_dir=tmp_cache)):
+            assert hit.path == built.path and hit.video_path == moved.resolve()
+        env = gym.make("videodrive/VideoDrive-v0", video=str(moved), perception=config, cache_dir=tmp_cache, render_mode="rgb_array")
+        env.reset(seed=0)
+        frame = env.render()  # drawn on the frames read from the moved file
+        assert frame.ndim == 3 and frame.std() > 0
+        env.close()
 
     def test_workers_give_the_same_cache(self, road, tmp_cache, tmp_path):
         config = {"lanes": "hough", "depth": "ground-plane"}

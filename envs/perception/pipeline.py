@@ -125,7 +125,7 @@ def build_cache(
     info = video_io.video_info(video)  # raises for a missing or unreadable file
     path, sha, config = cache_location(video, perception, w=w, cache_dir=cache_dir)
     if (path / "meta.json").is_file():
-        return PerceptionCache.open(path, video_sha=sha, perception=config, w=w)
+        return PerceptionCache.open(path, video_sha=sha, perception=config, w=w, video_path=video)
     meta = {"path": str(video.resolve()), "sha256": sha, **info}
     info = cropped_info(config.get("crop", "none"), video, info)  # the bonnet and bars found (or the box given)
     meta["crop"] = info["crop"]
