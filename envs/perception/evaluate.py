@@ -68,17 +68,16 @@ class Models:
     @classmethod
     def find(cls, data: Path, detector: str | os.PathLike[str] | None = None) -> Models:
         """The data folder's models; ``detector`` (a YOLO-style ONNX file of the user's) becomes the main one, ahead of them."""
-        detectors: dict[str, Path] = {}
+        user: dict[str, Path] = {}
         if detector is not None:
             path = Path(detector).expanduser().resolve()
             if not path.is_file():
                 raise ConfigError(f"--detector {detector}: no such file; give a YOLO-style ONNX detector (docs/perception.md#models)")
-            detectors[path.stem] = path
+            user = {path.stem: path}
         yolo = data / "models" / "yolo-fastest-1.1"
         names = ["yolo-fastest-1.1-320", "yolo-fastest-1.1-416", "yolo-fastest-1.1-xl-320", "yolo-fastest-1.1-xl-416"]
-        for n in names:
-            if (yolo / f"{n}.onnx").is_file() and (yolo / f"{n}.onnx").resolve() not in detectors.values():
-                detectors.setdefault(n.replace("yolo-fastest-1.1", "YF1.1"), yolo / f"{n}.onnx")
+        shared = {n.replace("yolo-fastest-1.1", "YF1.1"): yolo / f"{n}.onnx" for n in names if (yolo / f"{n}.onnx").is_file()}
+        detectors = {**user, **{k: p for k, p in shared.items() if k not in user and p.resolve() not in user.values()}}  # the user's first
         twin = data / "models" / "twinlitenet" / "twinlitenet.onnx"
         return cls(detectors, twin if twin.is_file() else None)
 
