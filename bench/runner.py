@@ -62,7 +62,7 @@ def execute(spec: RunSpec, store_root: str | os.PathLike[str], resume: bool = Tr
         if not isinstance(exc, Exception):
             raise
         return "failed"
-    run.set_status("finished", seconds=round(time.time() - started, 3))
+    run.finish(seconds=round(time.time() - started, 3))  # seals the run's files (store.Run.finish)
     return "finished"
 
 

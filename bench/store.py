@@ -6,7 +6,8 @@ Layout under the store's root (``results/`` by default)::
     <env>/<agent>/<preset>/seed-<n>/
         config.json                 what the run is: its key, the profile, the resolved env and agent
                                     configs, package versions, the git revision, the perception cache's hashes
-        status.json                 pending | running | finished | failed (with the traceback), and timings
+        status.json                 pending | running | finished | failed (with the traceback), and timings;
+                                    a finished run's seal: the size and SHA-256 of each file below
         train.csv                   one row per training episode (reward, length, termination, wall time, …)
         train.partial.csv           the same while the run is unfinished (a resumed run truncates it to its
                                     checkpoint first)
@@ -16,6 +17,11 @@ Layout under the store's root (``results/`` by default)::
 Every file but the partial CSV is written to a private scratch name and renamed into place
 (:func:`write_json`), so a reader never sees half a file and a SIGKILL leaves only scratch files that the
 next writer sweeps (:mod:`videodrive.envs.scratch`). ``videodrive report`` reads this store alone.
+
+Sealing: when a run finishes (:meth:`Run.finish`) its ``status.json`` records its key and the size and SHA-256 of
+every file the report reads (:data:`SEALED_FILES`); :meth:`Run.seal_problems` says which of them no longer match
+(truncated, edited or missing), so that a report never reads a damaged run as if it were whole. Runs finished
+before sealing existed carry no seal and are read unchecked, as they always were.
 """
 
 from __future__ import annotations
@@ -30,12 +36,15 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from videodrive.envs.cache import file_sha256
 from videodrive.envs.errors import VideoDriveError
 from videodrive.envs.scratch import make_scratch_dir, sweep_stale
 
 #: Bump when the layout or a file's meaning changes: ``report`` refuses a store of another version.
 STORE_VERSION = 1
 STATUSES = ("pending", "running", "finished", "failed")
+#: The files of a run that a finished run's seal covers: everything the report reads but status.json itself.
+SEALED_FILES = ("config.json", "train.csv", "test.json")
 
 
 class StoreError(VideoDriveError):
@@ -127,12 +136,44 @@ class Run:
         return read_json(f) if f.is_file() else {"status": "pending"}
 
     def set_status(self, status: str, **fields: Any) -> None:
+        """Record ``status`` with ``fields`` on top of the previous status; a previous seal is dropped (only
+        :meth:`finish` seals)."""
         assert status in STATUSES, status
-        write_json(self.path / "status.json", {**self.status(), "status": status, **fields})
+        previous = {k: v for k, v in self.status().items() if k not in ("key", "files")}
+        write_json(self.path / "status.json", {**previous, "status": status, **fields})
+
+    def finish(self, **fields: Any) -> None:
+        """Record the run as finished and seal its files: its key and each file's size and SHA-256 go into
+        ``status.json`` (:meth:`seal_problems` checks them)."""
+        self.set_status("finished", key=asdict(self.key), files=self.file_seals(), **fields)
 
     @property
     def finished(self) -> bool:
         return self.status()["status"] == "finished"
+
+    # ------------------------------------------------------------------ seal
+    def file_seals(self) -> dict[str, dict[str, Any]]:
+        """The size and SHA-256 of each of :data:`SEALED_FILES` that the run has."""
+        return {name: {"bytes": (self.path / name).stat().st_size, "sha256": file_sha256(self.path / name)}
+                for name in SEALED_FILES if (self.path / name).is_file()}
+
+    def seal_problems(self) -> list[str] | None:
+        """How the run's files differ from its seal: one line per truncated, edited or missing file ([] when every
+        sealed file is intact); None for a run without a seal (unfinished, or finished before sealing existed)."""
+        status = self.status()
+        seals = status.get("files") if status["status"] == "finished" else None
+        if seals is None:
+            return None
+        problems = []
+        for name, seal in sorted(seals.items()):
+            f = self.path / name
+            if not f.is_file():
+                problems.append(f"{name} is missing (sealed with {seal['bytes']} bytes)")
+            elif (size := f.stat().st_size) != seal["bytes"]:
+                problems.append(f"{name} has {size} bytes, sealed with {seal['bytes']} (truncated or rewritten)")
+            elif file_sha256(f) != seal["sha256"]:
+                problems.append(f"{name} was edited (its {size} bytes no longer have the sealed SHA-256)")
+        return problems
 
     # ----------------------------------------------------------------- files
     def begin(self) -> None:
@@ -215,11 +256,22 @@ class ResultStore:
         return Run(self.root, key)
 
     def runs(self) -> Iterator[Run]:
-        """Every run with a config in the store, in key order."""
+        """Every run with a seal or a config in the store, in key order (a sealed run is named by its seal, so that
+        one whose config.json is damaged or gone is still listed)."""
         self.check_version()
-        keys = []
-        for cfg in self.root.glob("*/*/*/seed-*/config.json"):
-            k = read_json(cfg)["key"]
-            keys.append(RunKey(k["env"], k["agent"], k["preset"], int(k["seed"])))
+        keys = [key for d in self.root.glob("*/*/*/seed-*") if (key := _key_of(d)) is not None]
         for key in sorted(keys):
             yield self.run(key)
+
+    def damaged(self) -> list[tuple[Run, list[str]]]:
+        """Every sealed run whose files no longer match its seal, with what is wrong (:meth:`Run.seal_problems`)."""
+        return [(run, problems) for run in self.runs() if (problems := run.seal_problems())]
+
+
+def _key_of(run_dir: Path) -> RunKey | None:
+    """The key of a run directory: from its seal in status.json, else from its config.json (None with neither)."""
+    status, config = run_dir / "status.json", run_dir / "config.json"
+    k = read_json(status).get("key") if status.is_file() else None
+    if k is None and config.is_file():
+        k = read_json(config)["key"]
+    return None if k is None else RunKey(k["env"], k["agent"], k["preset"], int(k["seed"]))
