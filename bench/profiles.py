@@ -11,53 +11,57 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, Field, dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from videodrive.envs.config_rules import Rule, check, integer, of_type
 from videodrive.envs.errors import ConfigError
 
-#: Every profile key: (default, meaning). ``envs`` and ``agents`` have no default: a profile names them.
-PROFILE_KEYS: dict[str, tuple[Any, str]] = {
-    "description": ("", "one paragraph: what the profile covers and how long it takes on 2 CPU cores"),
-    "envs": (None, "env specs: a real clip's stem in the data folder's videos/ (e.g. 'desert'), a video path, "
-                   "'synthetic:<scenario>', or a registered env name ('TorcsOval-v0')"),
-    "fallback_envs": ([], "envs played instead of the real clips when no data folder (or clip) is found"),
-    "agents": (None, "agent names (videodrive.agents.AGENTS)"),
-    "preset": ("fast", "the learners' preset (videodrive.agents.presets.PRESETS)"),
-    "episodes": (50, "training episodes per run"),
-    "seeds": (3, "number of seeds per (env, agent): seeds 0..seeds-1"),
-    "window": (50, "Table 1 averages the last `window` training episodes (the paper: 50)"),
-    "test": (True, "play the whole video once with the fixed test initialisation after training (Table 2)"),
-    "env_config": ({}, "config keys for every VideoDrive-v0 env (e.g. max_chunks)"),
-    "adapter_config": ({}, "config keys for every adapter env, by env name: {'TorcsOval-v0': {...}}"),
-    "detector": ("yolo-fastest-1.1/yolo-fastest-1.1-320.onnx",
-                 "the object detector for real clips, relative to the data folder's models/"),
-    "lanes": ("hough", "the lane backend for real clips"),
-}
+
+def _key(meaning: str, rule: Rule, default: Any = MISSING, factory: Any = MISSING) -> Any:
+    """A :class:`Profile` field: its default (or ``factory``), its meaning, its rule."""
+    return field(default=default, default_factory=factory, metadata={"meaning": meaning, "rule": rule})
+
+
+def _names(what: str) -> Rule:
+    """A non-empty list of strings (a profile's lists are tuples once loaded)."""
+    return of_type(tuple, f"a non-empty list of {what}", lambda v: bool(v) and all(isinstance(e, str) for e in v))
+
 
 BUILTIN_DIR = "profiles"
 
 
 @dataclass(frozen=True)
 class Profile:
-    """A resolved profile (see :data:`PROFILE_KEYS` for what each field means)."""
+    """A resolved profile; each field's default, meaning and rule is defined here once (:data:`PROFILE_KEYS`)."""
 
     name: str
-    envs: tuple[str, ...]
-    agents: tuple[str, ...]
-    description: str = ""
-    fallback_envs: tuple[str, ...] = ()
-    preset: str = "fast"
-    episodes: int = 50
-    seeds: int = 3
-    window: int = 50
-    test: bool = True
-    env_config: dict[str, Any] = field(default_factory=dict)
-    adapter_config: dict[str, dict[str, Any]] = field(default_factory=dict)
-    detector: str = "yolo-fastest-1.1/yolo-fastest-1.1-320.onnx"
-    lanes: str = "hough"
+    envs: tuple[str, ...] = _key("env specs: a real clip's stem in the data folder's videos/ (e.g. 'desert'), a video "
+                                 "path, 'synthetic:<scenario>', or a registered env name ('TorcsOval-v0')",
+                                 _names("env specs"))
+    agents: tuple[str, ...] = _key("agent names (videodrive.agents.AGENTS)", _names("agent names"))
+    description: str = _key("one paragraph: what the profile covers and how long it takes on 2 CPU cores",
+                            of_type(str, "a string"), "")
+    fallback_envs: tuple[str, ...] = _key("envs played instead of the real clips when no data folder (or clip) is found",
+                                          of_type(tuple, "a list of env specs",
+                                                  lambda v: all(isinstance(e, str) for e in v)), ())
+    preset: str = _key("the learners' preset (videodrive.agents.presets.PRESETS)", of_type(str, "a preset name"), "fast")
+    episodes: int = _key("training episodes per run", integer(1), 50)
+    seeds: int = _key("number of seeds per (env, agent): seeds 0..seeds-1", integer(1), 3)
+    window: int = _key("Table 1 averages the last `window` training episodes (the paper: 50)", integer(1), 50)
+    test: bool = _key("play the whole video once with the fixed test initialisation after training (Table 2)",
+                      of_type(bool, "true or false"), True)
+    env_config: dict[str, Any] = _key("config keys for every VideoDrive-v0 env (e.g. max_chunks)",
+                                      of_type(dict, "a table of VideoDrive-v0 config keys"), factory=dict)
+    adapter_config: dict[str, dict[str, Any]] = _key(
+        "config keys for every adapter env, by env name: {'TorcsOval-v0': {...}}",
+        of_type(dict, "a table of env name → config table", lambda v: all(isinstance(t, dict) for t in v.values())),
+        factory=dict)
+    detector: str = _key("the object detector for real clips, relative to the data folder's models/",
+                         of_type(str, "a model file name"), "yolo-fastest-1.1/yolo-fastest-1.1-320.onnx")
+    lanes: str = _key("the lane backend for real clips", of_type(str, "a lane backend name"), "hough")
 
     def with_overrides(self, **overrides: Any) -> Profile:
         """The profile with the given fields replaced (``None`` values are ignored)."""
@@ -68,21 +72,24 @@ class Profile:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` for a value that cannot work (names are checked by the harness)."""
-        def need(ok: bool, key: str, what: str) -> None:
-            if not ok:
-                raise ConfigError(f"profile {self.name!r}: {key}={getattr(self, key)!r} is invalid: it must be {what}")
-
-        need(bool(self.envs) and all(isinstance(e, str) for e in self.envs), "envs", "a non-empty list of env specs")
-        need(bool(self.agents) and all(isinstance(a, str) for a in self.agents), "agents", "a non-empty list of agent names")
-        for key in ("episodes", "seeds", "window"):
-            need(isinstance(getattr(self, key), int) and getattr(self, key) >= 1, key, "an integer ≥ 1")
-        need(isinstance(self.test, bool), "test", "true or false")
-        need(isinstance(self.env_config, dict), "env_config", "a table of VideoDrive-v0 config keys")
-        need(isinstance(self.adapter_config, dict) and all(isinstance(v, dict) for v in self.adapter_config.values()),
-             "adapter_config", "a table of env name → config table")
+        check(RULES, self.__dict__, f"profile {self.name!r}: ")
 
     def to_dict(self) -> dict[str, Any]:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+def _default(f: Field) -> Any:
+    """A field's default, built from its factory where it has one; None where it has none."""
+    if f.default is not MISSING:
+        return f.default
+    return f.default_factory() if f.default_factory is not MISSING else None
+
+
+_FIELDS = [f for f in fields(Profile) if f.name != "name"]
+#: Every profile key: (default, meaning). ``envs`` and ``agents`` have no default (None): a profile names them.
+PROFILE_KEYS: dict[str, tuple[Any, str]] = {f.name: (_default(f), f.metadata["meaning"]) for f in _FIELDS}
+#: Every profile key's rule (:mod:`videodrive.envs.config_rules`), in the order :meth:`Profile.validate` checks them.
+RULES: dict[str, Rule] = {f.name: f.metadata["rule"] for f in _FIELDS}
 
 
 def builtin_profiles() -> list[str]:

@@ -7,9 +7,11 @@ raises :class:`~videodrive.envs.errors.ConfigError` naming the valid choices.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from typing import Any
 
+from videodrive.envs.config_rules import Rule, check, integer, non_negative, number, of_type, one_of, optional, unit_interval
 from videodrive.envs.errors import ConfigError
 
 #: Every key VideoDrive-v0 understands, its default, and what it means.
@@ -68,37 +70,31 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     return config
 
 
-def _validate(c: dict[str, Any]) -> None:
-    def fail(key: str, must: str) -> None:
-        raise ConfigError(f"config {key}={c[key]!r} is invalid: it must be {must}")
+def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
+    """The rule of every key, in the order they are checked (a bound read from another key is checked after it)."""
+    w, size = c["w"], c["chunk_size"]
+    between_0_and_w = number(lambda v: 0 < v < w, f"between 0 and w={w}")
+    return {
+        "w": integer(32),
+        "f_max": integer(1),
+        "agent_width": between_0_and_w,
+        "agent_height": between_0_and_w,
+        "motion": one_of(MOTIONS),
+        "mode": one_of(MODES),
+        **{key: non_negative() for key in ("alpha", "beta", "mu", "nu", "delta", "pixels_per_frame")},
+        "threshold": unit_interval(),
+        "collision_threshold": unit_interval(),
+        "rest_limit": integer(0),
+        "chunk_size": integer(2),
+        "chunk_stride": of_type(int, f"an integer with 0 < stride ≤ chunk_size={size}", lambda v: 0 < v <= size),
+        "max_chunks": optional(integer(1)),
+        "test_fraction": unit_interval(closed=False),
+        "split_seed": integer(0),
+        "perception": of_type((str, Mapping), "'auto' or a perception config dict",
+                              lambda v: v == "auto" or isinstance(v, Mapping)),
+        "cache_dir": optional(of_type((str, os.PathLike), "a directory path")),
+    }
 
-    if not isinstance(c["w"], int) or c["w"] < 32:
-        fail("w", "an integer ≥ 32")
-    if not isinstance(c["f_max"], int) or c["f_max"] < 1:
-        fail("f_max", "an integer ≥ 1")
-    for key in ("agent_width", "agent_height"):
-        if not 0 < c[key] < c["w"]:
-            fail(key, f"between 0 and w={c['w']}")
-    if c["motion"] not in MOTIONS:
-        fail("motion", f"one of {list(MOTIONS)}")
-    if c["mode"] not in MODES:
-        fail("mode", f"one of {list(MODES)}")
-    for key in ("alpha", "beta", "mu", "nu", "delta", "pixels_per_frame"):
-        if not isinstance(c[key], (int, float)) or c[key] < 0:
-            fail(key, "a number ≥ 0")
-    if not 0 <= c["threshold"] <= 1:
-        fail("threshold", "in [0, 1]")
-    if not 0 <= c["collision_threshold"] <= 1:
-        fail("collision_threshold", "in [0, 1]")
-    if not isinstance(c["rest_limit"], int) or c["rest_limit"] < 0:
-        fail("rest_limit", "an integer ≥ 0")
-    if not isinstance(c["chunk_size"], int) or c["chunk_size"] < 2:
-        fail("chunk_size", "an integer ≥ 2")
-    if not isinstance(c["chunk_stride"], int) or not 0 < c["chunk_stride"] <= c["chunk_size"]:
-        fail("chunk_stride", f"an integer with 0 < stride ≤ chunk_size={c['chunk_size']}")
-    if c["max_chunks"] is not None and (not isinstance(c["max_chunks"], int) or c["max_chunks"] < 1):
-        fail("max_chunks", "None or an integer ≥ 1")
-    if not 0 <= c["test_fraction"] < 1:
-        fail("test_fraction", "in [0, 1)")
-    if not (c["perception"] == "auto" or isinstance(c["perception"], Mapping)):
-        fail("perception", "'auto' or a perception config dict")
+
+def _validate(c: dict[str, Any]) -> None:
+    check(_rules(c), c, "config ")

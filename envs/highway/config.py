@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from videodrive.envs.config import DEFAULT_CONFIG as VIDEO_DEFAULTS
+from videodrive.envs.config_rules import Rule, check, integer, non_negative, number, one_of, unit_interval
 from videodrive.envs.errors import ConfigError
 
 #: Keys both adapters understand: the map, the scalars, the reward and the end of an episode.
@@ -59,22 +60,20 @@ def check_overrides(
         )
 
 
-def validate(env_name: str, c: Mapping[str, Any], extra: Mapping[str, tuple[type | tuple[type, ...], Any, str]]) -> None:
-    """Check the adapter's own values; ``extra`` adds per-adapter rules ``key: (types, predicate, what it must be)``."""
-    number = (int, float)
-    rules: dict[str, tuple[type | tuple[type, ...], Any, str]] = {
-        "w": (int, lambda v: v >= 32, "an integer ≥ 32"),
-        "map_range": (number, lambda v: v > 0, "a number of metres > 0"),
-        "lookahead": (number, lambda v: v >= 0, "a number of metres ≥ 0"),
-        "overlap_ahead": (number, lambda v: v >= 0, "a number of metres ≥ 0"),
-        "reward": (str, lambda v: v in REWARDS, f"one of {list(REWARDS)}"),
-        **{k: (number, lambda v: v >= 0, "a number ≥ 0") for k in ("alpha", "beta", "mu", "nu", "delta")},
-        "threshold": (number, lambda v: 0 <= v <= 1, "in [0, 1]"),
-        "rest_limit": (int, lambda v: v >= 0, "an integer ≥ 0"),
-        "rest_speed": (number, lambda v: v >= 0, "a speed (m/s) ≥ 0"),
-        **extra,
-    }
-    for key, (types, ok, must) in rules.items():
-        value = c[key]
-        if isinstance(value, bool) or not isinstance(value, types) or not ok(value):
-            raise ConfigError(f"{env_name} config {key}={value!r} is invalid: it must be {must}")
+#: The rules of :data:`COMMON_DEFAULTS` (:mod:`videodrive.envs.config_rules`); each adapter adds its own keys' ``RULES``.
+COMMON_RULES: dict[str, Rule] = {
+    "w": integer(32),
+    "map_range": number(lambda v: v > 0, "a number of metres > 0"),
+    "lookahead": non_negative("a number of metres ≥ 0"),
+    "overlap_ahead": non_negative("a number of metres ≥ 0"),
+    "reward": one_of(REWARDS),
+    **{k: non_negative() for k in ("alpha", "beta", "mu", "nu", "delta")},
+    "threshold": unit_interval(),
+    "rest_limit": integer(0),
+    "rest_speed": non_negative("a speed (m/s) ≥ 0"),
+}
+
+
+def validate(env_name: str, c: Mapping[str, Any], extra: Mapping[str, Rule]) -> None:
+    """Check the adapter's own values: :data:`COMMON_RULES`, then ``extra``, the adapter's rules of its own keys."""
+    check({**COMMON_RULES, **extra}, c, f"{env_name} config ")

@@ -16,6 +16,7 @@ from highway_env.envs.highway_env import HighwayEnvFast
 from highway_env.vehicle.controller import MDPVehicle
 
 from videodrive.envs import layout
+from videodrive.envs.config_rules import non_negative, sequence_of
 from videodrive.envs.highway import HIGHWAY_META_ID
 from videodrive.envs.highway.adapter import LayoutAdapter
 from videodrive.envs.highway.config import COMMON_DEFAULTS
@@ -43,10 +44,6 @@ class MetaPairAction(DiscreteMetaAction):
         vehicle.act(self.LATERAL[int(action[1])])
 
 
-def _speeds_ok(v: Any) -> bool:
-    return len(v) >= 1 and all(isinstance(s, (int, float)) and s >= 0 for s in v) and list(v) == sorted(v)
-
-
 class HighwayMetaEnv(LayoutAdapter, HighwayEnvFast):
     """highway-fast-v0 with paired meta-actions and the videodrive observation/action layout.
 
@@ -57,7 +54,8 @@ class HighwayMetaEnv(LayoutAdapter, HighwayEnvFast):
     env_id = HIGHWAY_META_ID
     DEFAULT_CONFIG = DEFAULT_CONFIG
     OFF_ROAD_KEY = "offroad_terminal"
-    RULES = {"target_speeds": ((list, tuple), _speeds_ok, "a non-empty ascending list of speeds (m/s) ≥ 0")}
+    RULES = {"target_speeds": sequence_of((list, tuple), non_negative(), lambda v: len(v) >= 1 and list(v) == sorted(v),
+                                          "a non-empty ascending list of speeds (m/s) ≥ 0")}
 
     def _action_type(self) -> MetaPairAction:
         return MetaPairAction(self, target_speeds=self.config["target_speeds"])

@@ -19,6 +19,7 @@ from highway_env.envs.racetrack_env import RacetrackEnvOval
 from highway_env.vehicle.kinematics import Vehicle
 
 from videodrive.envs import layout
+from videodrive.envs.config_rules import integer, number
 from videodrive.envs.highway import TORCS_OVAL_ID, geometry
 from videodrive.envs.highway.adapter import LayoutAdapter
 from videodrive.envs.highway.config import COMMON_DEFAULTS
@@ -80,9 +81,11 @@ class TorcsOvalEnv(LayoutAdapter, RacetrackEnvOval):
     DEFAULT_CONFIG = DEFAULT_CONFIG
     OFF_ROAD_KEY = "terminate_off_road"
     RULES = {
-        "steering_deg": ((int, float), lambda v: 0 < v < 90, "an angle in degrees in (0, 90)"),
-        "acceleration": ((int, float), lambda v: v > 0, "an acceleration (m/s²) > 0"),
-        "max_speed": ((int, float), lambda v: v > 0, "a speed (m/s) > 0"),
+        "steering_deg": number(lambda v: 0 < v < 90, "an angle in degrees in (0, 90)"),
+        "acceleration": number(lambda v: v > 0, "an acceleration (m/s²) > 0"),
+        "max_speed": number(lambda v: v > 0, "a speed (m/s) > 0"),
+        "other_vehicles": integer(0),
+        "duration": number(lambda v: v > 0, "a time limit (s) > 0"),
     }
 
     def _action_type(self) -> TorcsAction:
