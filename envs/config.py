@@ -1,8 +1,9 @@
 """VideoDrive-v0's configuration: one dict of documented defaults (highway-env style).
 
 ``gymnasium.make("videodrive/VideoDrive-v0", video=..., **config)`` merges the
-given keys over :data:`DEFAULT_CONFIG`; an unknown key or a value out of range
-raises :class:`~videodrive.envs.errors.ConfigError` naming the valid choices.
+given keys over :data:`DEFAULT_CONFIG`; an unknown key, or a value its typed rule
+(:mod:`videodrive.envs.config_rules`) refuses, raises :class:`~videodrive.envs.errors.ConfigError`
+naming the valid choices.
 """
 
 from __future__ import annotations
