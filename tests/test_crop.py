@@ -39,10 +39,38 @@ class TestStaticBox:
         assert static_box(moving_road(12)) is None
         assert static_box(moving_road(3, bonnet=140)) is None  # too few frames to tell
 
+    def test_a_repeated_still_is_not_cropped(self):
+        still = moving_road(1, bonnet=140, bars=30)[0]  # a bonnet's rim and bars, but nothing moves
+        assert static_box([still.copy() for _ in range(12)]) is None
+
+    def test_a_car_waiting_at_a_light_is_not_cropped(self):
+        # The road ahead and the bonnet never move; only the top of the frame (traffic crossing) does.
+        frames = moving_road(12, bonnet=140)
+        still = frames[0]
+        waiting = [np.concatenate([f[:40], still[40:]]) for f in frames]
+        assert static_box(waiting) is None
+
+    def test_the_moving_road_above_a_bonnet_keeps_its_crop(self):
+        # Same bonnet, the road ahead of it moving: cropped (the rule looks at the band above the edge).
+        frames = moving_road(12, bonnet=140)
+        assert static_box(frames)[3] <= 140
+
     def test_apply(self):
         frame = np.zeros((H, W, 3), np.uint8)
         assert apply_crop(frame, [10, 0, 300, 150]).shape == (150, 290, 3)
         assert apply_crop(frame, None) is frame
+
+
+def test_auto_leaves_a_still_written_as_a_clip_alone(tmp_path):
+    """A still repeated as a short mp4 (how labelled stills are scored as clips) keeps its whole frame under crop='auto'."""
+    from videodrive.envs import video_io
+
+    still = moving_road(1, bonnet=140, bars=30)[0]
+    video = tmp_path / "still.mp4"
+    with video_io.VideoWriter(video, 25, (W, H)) as out:
+        for _ in range(8):
+            out.write(still[:, :, ::-1])
+    assert resolve_crop("auto", video, video_io.video_info(video)) is None
 
 
 class TestCropOption:

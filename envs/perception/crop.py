@@ -15,6 +15,12 @@ that the wiper clears — drops out), and crops
   frame where a persistent horizontal edge spans most of the width left
   between the bars (the bonnet's edge, which may curve by a few rows).
 
+A static edge is taken for a bonnet or a bar only where the scene just
+inside it moves (:func:`moving_share`: the road ahead of a bonnet, the
+scenery beside a bar): in a still, or a car waiting at a light for the whole
+clip, *every* edge is static, and the road's own markings would pass for a
+bonnet. A side whose inside band does not move is not cropped.
+
 The top is never cropped: a static sky or horizon looks the same. The crop
 is resolved once per video (:func:`resolve_crop`: ``"auto"``, ``"none"``
 or an explicit box), recorded in the cache metadata, and applied to every
@@ -36,8 +42,8 @@ from videodrive.envs.errors import ConfigError
 #: The crop choices: "auto" (found from the video), "none", or an explicit "x0,y0,x1,y1" box in source pixels.
 CROP_MODES: tuple[str, ...] = ("auto", "none")
 #: Version of the "auto" search, part of the cache key of every cache made with ``crop="auto"``: bump it when a
-#: change may find another box (2: frames sampled from the keyframes with PyAV).
-AUTO_VERSION = 2
+#: change may find another box (2: frames sampled from the keyframes with PyAV; 3: a static scene is not cropped).
+AUTO_VERSION = 3
 #: Frames sampled for "auto": the keyframes when there are at least ``_MIN_KEYFRAMES`` (at most
 #: ``_MOST_KEYFRAMES``), else ``_SAMPLES`` frames spread over at most the first ``_SPAN`` frames.
 _MIN_KEYFRAMES = 8
@@ -57,6 +63,14 @@ _COVER_SIDE = 0.5
 _COVER_BOTTOM = 0.45
 #: Rows left off above the bonnet's edge (a share of the height: the edge curves).
 _MARGIN = 0.01
+#: A pixel moves when its grey level spans more than ``_MOVING_LEVEL`` between the 10th and 90th percentile over
+#: the samples; the band inside a crop edge (``_INSIDE_BOTTOM`` of the height above the bonnet, ``_INSIDE_SIDE`` of
+#: the width inside a bar) must have ``_MIN_MOVING`` of its pixels moving. Measured on the shared clips: the bands
+#: inside the crops of cattle_day.mp4 and udacity_test_video.mp4 move at 0.80 to 1.0, a repeated still at 0.0.
+_MOVING_LEVEL = 6.0
+_MIN_MOVING = 0.25
+_INSIDE_BOTTOM = 0.15
+_INSIDE_SIDE = 0.1
 
 
 def parse_crop(spec: Any) -> str | tuple[int, int, int, int]:
@@ -91,15 +105,24 @@ def static_box(frames: Sequence[np.ndarray]) -> tuple[int, int, int, int] | None
     side = int(_SIDE * _WIDTH)
     left = [c + 2 for c in range(side) if cols[c] >= _COVER_SIDE]
     right = [c + 1 for c in range(len(cols) - side, len(cols)) if cols[c] >= _COVER_SIDE]
-    x0 = max(left) if left else 0
-    x1 = min(right) if right else _WIDTH
+    moving = (np.percentile(grey, 90, axis=0) - np.percentile(grey, 10, axis=0)) > _MOVING_LEVEL
+    inside = int(_INSIDE_SIDE * _WIDTH)
+    x0 = max(left) if left and moving_share(moving[:, max(left) : max(left) + inside]) >= _MIN_MOVING else 0
+    x1 = min(right) if right and moving_share(moving[:, max(0, min(right) - inside) : min(right)]) >= _MIN_MOVING else _WIDTH
     rows = (cv2.dilate(gy[:, x0:x1], np.ones((5, 1), np.uint8)) > _EDGE).mean(1)  # row r + 1 of the image
     bottom = [r + 1 for r in range(int((1.0 - _BOTTOM) * h), len(rows)) if rows[r] >= _COVER_BOTTOM]
     y1 = max(0, min(bottom) - int(np.ceil(_MARGIN * h))) if bottom else h
+    if y1 < h and moving_share(moving[max(0, y1 - int(_INSIDE_BOTTOM * h)) : y1, x0:x1]) < _MIN_MOVING:
+        y1 = h  # the road ahead of this "bonnet" does not move: a static scene, not a bonnet
     if (x0, x1, y1) == (0, _WIDTH, h):
         return None
     sx, sy = W / _WIDTH, H / h
     return int(np.ceil(x0 * sx)), 0, int(np.floor(x1 * sx)), int(np.floor(y1 * sy))
+
+
+def moving_share(moving: np.ndarray) -> float:
+    """Share of True in a boolean map of moving pixels (0 for an empty one)."""
+    return float(moving.mean()) if moving.size else 0.0
 
 
 def keyframes(video: str | os.PathLike[str], size: Sequence[int], most: int = _MOST_KEYFRAMES) -> list[np.ndarray]:

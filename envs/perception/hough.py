@@ -46,7 +46,7 @@ class HoughLanes(SegmentLanes):
     """
 
     name = "hough"
-    version = 4
+    version = 5
     summary = "model-free Canny + Hough lane lines at the source resolution"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,

@@ -28,6 +28,7 @@ from videodrive.envs.perception import backends as _register_backends  # noqa: F
 from videodrive.envs.perception import metrics
 from videodrive.envs.perception.base import Backends, canonical_perception
 from videodrive.envs.perception.crop import AUTO_VERSION, cropped_info
+from videodrive.envs.perception.lane_ego import extrapolated_ego
 from videodrive.envs.perception.maps import instance_map, nearest_first
 from videodrive.envs.perception.workers import FrameResult, WorkerPool
 
@@ -66,8 +67,10 @@ def perceive_frames(
         yield _finish(backends, result)
 
 
-def lane_stats(frames_lanes: list[list[Any]], w: int, agent_height: float = DEFAULT_AGENT_HEIGHT) -> dict[str, int]:
-    """Frames with no lane, with lanes on one side of the centre only, and on both (at the agent row)."""
+def lane_stats(frames_lanes: list[list[Any]], w: int, agent_height: float = DEFAULT_AGENT_HEIGHT) -> dict[str, Any]:
+    """Frames with no lane, with lanes on one side of the centre only, and on both (at the agent row); and the frames
+    whose ego line at that row is a far line extrapolated to it (:func:`~videodrive.envs.perception.lane_ego.extrapolated_ego`),
+    by index: the per-frame flag of uncertainty."""
     y = mdp.agent_row(w, agent_height)  # the row CacheWriter stores the lane quantities at
     none = one = both = 0
     for lanes in frames_lanes:
@@ -75,7 +78,13 @@ def lane_stats(frames_lanes: list[list[Any]], w: int, agent_height: float = DEFA
         none += not lanes
         one += bool(lanes) and not (left and right)
         both += bool(left and right)
-    return {"frames_without_lanes": none, "frames_one_side": one, "frames_both_sides": both}
+    flagged = [i for i, lanes in enumerate(frames_lanes) if extrapolated_ego(lanes, y, w)]
+    return {"frames_without_lanes": none, "frames_one_side": one, "frames_both_sides": both, "lanes_extrapolated_frames": flagged}
+
+
+def extrapolated_frames(cache: PerceptionCache) -> list[int]:
+    """The frames of a cache whose ego line at the agent row is extrapolated from far above it (the uncertainty flag)."""
+    return [int(i) for i in cache.meta.get("stats", {}).get("lanes_extrapolated_frames", [])]
 
 
 def cache_location(

@@ -40,7 +40,7 @@ class TwinLiteNetLanes(SegmentLanes):
     """
 
     name = "twinlitenet"
-    version = 4
+    version = 5
     summary = "TwinLiteNet ONNX lane-line mask → polylines"
     defaults: dict[str, Any] = {
         **SegmentLanes.defaults,
