@@ -18,6 +18,13 @@ absent are skipped):
   the truck of ``rainy.mp4``, the cattle of ``cattle_day.mp4``), the class-policy
   trade-off (which classes and score, false boxes included), and the detections
   on the stills;
+* the labelled stills (a TuSimple ``labels.json`` beside its images, any folder
+  of the data folder, :mod:`~videodrive.envs.perception.lane_labels`): per
+  frame and lane backend, the ego lines found, their error at the agent
+  row, TuSimple's point accuracy and θ_lane against the labels' — each
+  still perceived alone and as a short clip (the still repeated
+  ``LABELLED_CLIP_FRAMES`` times, perceived from its mp4 with the default
+  crop, as the tracker needs frames), with a contact sheet;
 * speed end to end (mp4 → written cache) and a cache hit;
 * VideoDrive-v0 made on every real clip with the chosen perception, checked
   with gymnasium's and SB3's env checkers;
@@ -42,20 +49,23 @@ import numpy as np
 
 from videodrive.envs import mdp, video_io
 from videodrive.envs.cache import PerceptionCache
-from videodrive.envs.config import DEFAULT_W
+from videodrive.envs.config import DEFAULT_AGENT_HEIGHT, DEFAULT_W
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.paths import Found, find_data_dir
-from videodrive.envs.perception import metrics
+from videodrive.envs.perception import lane_labels, metrics
 from videodrive.envs.perception.base import Backends
+from videodrive.envs.perception.lane_ego import extrapolated_ego
 from videodrive.envs.perception.maps import nearest_first
 from videodrive.envs.perception.obstacles import CHECKS, frames_rate, policy_table
-from videodrive.envs.perception.pipeline import build_cache
+from videodrive.envs.perception.pipeline import build_cache, extrapolated_frames
 
 W = DEFAULT_W
 #: Ground-truth boxes at least this tall (px at w = 224) count as "near" for recall.
 NEAR_BOX_PX = 20.0
 #: Score thresholds of the class-policy table.
 POLICY_SCORES: tuple[float, ...] = (0.4, 0.3, 0.2, 0.15)
+#: Frames of the clip a labelled still is played as (each the still again).
+LABELLED_CLIP_FRAMES = 8
 
 
 @dataclass(frozen=True)
@@ -218,6 +228,90 @@ def score_synthetic(scenario: str, models: Models, frames: int, cache_dir: Path,
         if i % 100 == 0:
             progress(f"  {scenario}: frame {i}/{n}")
     return {"frames": n, "lanes": {k: v.row() for k, v in lane_t.items()}, "detectors": {k: v.row() for k, v in box_t.items()}}
+
+
+# -------------------------------------------------------------- labelled stills
+def labelled_clip(image: Path, out: Path, frames: int = LABELLED_CLIP_FRAMES) -> Path:
+    """A short mp4 of one still repeated ``frames`` times (made once; the same pixels give the same file)."""
+    if not out.is_file():
+        bgr = cv2.imread(str(image))
+        with video_io.VideoWriter(out, 25, (bgr.shape[1], bgr.shape[0])) as vw:
+            for _ in range(frames):
+                vw.write(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    return out
+
+
+def _clip_summary(scores: list[dict[str, Any]], flagged: int) -> dict[str, Any]:
+    """One row of a labelled still played as a clip: both lines found on every frame, the worst errors, the mean accuracy."""
+    worst = lambda key: None if any(s[key] is None for s in scores) else max(s[key] for s in scores)  # noqa: E731
+    return {
+        "frames": len(scores),
+        "both_found": sum(s["left_found"] and s["right_found"] for s in scores),
+        "left_err": worst("left_err"),
+        "right_err": worst("right_err"),
+        "accuracy": float(np.mean([s["accuracy"] for s in scores])),
+        "theta": float(np.mean([s["theta"] for s in scores])),
+        "theta_label": scores[0]["theta_label"],
+        "extrapolated": flagged,
+    }
+
+
+def score_labelled(folder: Path, lane_specs: Mapping[str, Any], cache_dir: Path, figures: Path) -> dict[str, Any]:
+    """Score every lane backend on the labelled stills of ``folder``, alone and as clips; write their contact sheet."""
+    frames = lane_labels.load_labels(folder)
+    y = mdp.agent_row(W, DEFAULT_AGENT_HEIGHT)
+    rows: dict[str, list[dict[str, Any]]] = {}
+    drawn: list[tuple[np.ndarray, str, list[np.ndarray], list[np.ndarray], Any]] = []
+    for name, spec in lane_specs.items():
+        rows[name] = []
+        for frame in frames:
+            bgr = cv2.imread(str(frame.image))
+            size = (bgr.shape[1], bgr.shape[0])
+            backend = Backends.build({"lanes": spec}, W).lanes
+            backend.prepare({"source_size": list(size), "crop": None})
+            alone = backend.track(backend.find(bgr))
+            still = lane_labels.score_frame(alone, frame, w=W, y=y, size=size, theta_mode=backend.options["theta"])
+            clip = labelled_clip(frame.image, cache_dir / "labelled-clips" / folder.name / f"{frame.image.stem}.mp4")
+            cache = build_cache(clip, {"lanes": spec, "depth": "ground-plane"}, w=W, cache_dir=cache_dir)
+            per_frame = [
+                lane_labels.score_frame(cache.lanes(i), frame, w=W, y=y, size=size, crop=cache.crop, theta_mode=backend.options["theta"])
+                for i in range(cache.n_frames)
+            ]
+            rows[name].append({
+                "image": frame.name, "still": still, "clip": _clip_summary(per_frame, len(extrapolated_frames(cache))),
+                "crop": cache.crop, "still_extrapolated": extrapolated_ego(alone, y, W),
+            })
+            last = lane_labels.to_source(cache.lanes(cache.n_frames - 1), W, size, cache.crop)
+            drawn.append((bgr, f"{frame.name} · {name}", lane_labels.to_source(alone, W, size), last, frame))
+    labelled_sheet(drawn, figures / f"labelled_{folder.name}.png")
+    return {"folder": folder.name, "frames": len(frames), "agent_row": y, "w": W, "clip_frames": LABELLED_CLIP_FRAMES,
+            "backends": rows, "sheet": f"labelled_{folder.name}.png"}
+
+
+def labelled_sheet(tiles: list[tuple[np.ndarray, str, list[np.ndarray], list[np.ndarray], Any]], out: Path) -> Path:
+    """A PNG, one row per labelled still and backend: the labels (green dots) beside the lines found on the still
+    alone (left tile, cyan) and on the last frame of its clip (right tile, magenta); the agent row in white."""
+    rows = []
+    for bgr, title, alone, clip, frame in tiles:
+        h, w = bgr.shape[:2]
+        y_agent = mdp.agent_row(W, DEFAULT_AGENT_HEIGHT) * h / W
+        pair = []
+        for lanes, colour, what in ((alone, (255, 255, 0), "still alone"), (clip, (255, 0, 255), "as a clip")):
+            vis = bgr.copy()
+            cv2.line(vis, (0, int(y_agent)), (w, int(y_agent)), (255, 255, 255), 1)
+            for xs in frame.lanes:
+                for x, yy in zip(xs, frame.h_samples):
+                    if x >= 0:
+                        cv2.circle(vis, (int(x), int(yy)), 5, (0, 220, 0), -1)
+            for lane in lanes:
+                pts = np.array([[mdp.lane_x_at_row(lane, yy), yy] for yy in np.linspace(float(lane[:, 1].min()), h - 1.0, 24)])
+                cv2.polylines(vis, [pts.astype(np.int32)], False, colour, 3)
+            cv2.putText(vis, f"{title}: {what}", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2, cv2.LINE_AA)
+            pair.append(cv2.resize(vis, (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+        rows.append(np.hstack(pair))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), np.vstack(rows))
+    return out
 
 
 # ------------------------------------------------------------------ real clips
@@ -501,6 +595,9 @@ def run_evaluation(
     results["stills"] = still_detections(data, models)
     if models.main_detector is not None and any((data / "images").glob("*.jpg")):
         stills_sheet(data, models, figures / "udacity_stills.png")
+
+    say("labelled stills ...")
+    results["labelled"] = [score_labelled(f, models.lane_specs(), root, figures) for f in lane_labels.label_folders(data)]
 
     say("contact sheets ...")
     for v in videos:

@@ -38,6 +38,49 @@ def _detector_name(r: dict[str, Any]) -> str:
     return {"YF1.1-320": "YOLO-Fastest 1.1 (320)"}.get(name, f"`{name}` (the detector given with --detector)")
 
 
+def _err(x: float | None) -> str:
+    return "not found" if x is None else _f(x)
+
+
+def _labelled_section(folders: list[dict[str, Any]]) -> list[str]:
+    """The lane positions against labelled stills (TuSimple ``labels.json``), alone and played as clips."""
+    if not folders:
+        return []
+    out = ["## Lanes against labelled frames", ""]
+    for f in folders:
+        out.append(
+            f"`{f['folder']}/`: {f['frames']} stills with TuSimple labels, each perceived alone (one frame through the "
+            f"lane backend, its tracker starting afresh) and as a clip of that still repeated {f['clip_frames']} times "
+            f"(mp4, `build_cache` with the default crop `auto` and ground-plane depth, no objects). At the agent row "
+            f"y = {f['agent_row']:.1f} of w = {f.get('w', 224)}: the error of the ego lane's left and right lines (px at w; "
+            "for a clip the worst frame, *not found* when a frame lacks that line), TuSimple's point accuracy (its own "
+            "formula, 20 px of 1280; for a clip the mean), θ_lane (ego mode) against the labels', the frames whose ego "
+            "line was a far line extrapolated to the agent row (the cache's `lanes_extrapolated_frames`), and the crop `auto` chose."
+        )
+        out.append("")
+        rows = []
+        for name, frames in f["backends"].items():
+            for row in frames:
+                s, c = row["still"], row["clip"]
+                rows.append([row["image"], name, "still", f"{int(s['left_found']) + int(s['right_found'])}/2", _err(s["left_err"]),
+                             _err(s["right_err"]), _f(s["accuracy"], 2), f"{_f(s['theta'])} / {_f(s['theta_label'])}",
+                             "yes" if row["still_extrapolated"] else "no", "–"])
+                rows.append([row["image"], name, "clip", f"{c['both_found']}/{c['frames']} frames", _err(c["left_err"]),
+                             _err(c["right_err"]), _f(c["accuracy"], 2), f"{_f(c['theta'])} / {_f(c['theta_label'])}",
+                             f"{c['extrapolated']}/{c['frames']}", str(row["crop"] or "none")])
+        out += _table(["frame", "lanes", "as", "both ego lines", "left err (px)", "right err (px)", "accuracy",
+                       "θ_lane / labels (°)", "extrapolated", "crop"], rows)
+        out.append(f"![labelled frames](perception/{f['sheet']})")
+        out.append("")
+        out.append(
+            "Each row of the sheet: the labels (green dots) beside the lines found on the still alone (left, cyan) and on "
+            "the last frame of its clip (right, magenta), each continued down to the bottom as the env continues it; the "
+            "white line is the agent row."
+        )
+        out.append("")
+    return out
+
+
 def write_report(r: dict[str, Any], out: Path) -> Path:
     """Render the results as Markdown at ``out``."""
     lines: list[str] = []
@@ -105,6 +148,8 @@ def write_report(r: dict[str, Any], out: Path) -> Path:
                 f"{s['truth']} ({s['near_truth']}) | {s['detections']} | {_f(s['ms_per_frame'])} |"
             )
     add("")
+
+    lines += _labelled_section(r.get("labelled", []))
 
     # --------------------------------------------------------------------- real
     add("## Real clips")
