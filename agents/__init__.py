@@ -1,6 +1,7 @@
 """Agents (paper §5, §7.2), built by name: ``make_agent("pg-ma", env, seed=0, preset="fast")``.
 
-Names (the public interface of the bench and the CLI): the paper's learners
+Adding an agent is one class (its metadata included: :class:`videodrive.agents.base.Agent`) and one line in
+:data:`AGENTS`. Names (the public interface of the bench and the CLI): the paper's learners
 ``pg-ma``, ``pg-sa``, ``a2c-ma``, ``a2c-sa``, ``dueling-dqn-sa``; the baselines
 ``random``, ``intelligent``; the stable-baselines3 references ``sb3-ppo``,
 ``sb3-a2c``, ``sb3-dqn``. Presets: :data:`videodrive.agents.presets.PRESETS`.
@@ -23,6 +24,23 @@ class _Registry(Mapping):
 
     def __init__(self, entries: dict[str, str]):
         self._entries = entries
+
+    def register(self, name: str, target: str) -> None:
+        """Add agent ``name``, the class at ``target`` (``"package.module:Class"``, imported when first asked for).
+
+        For an agent that lives outside this package (a user's, a test's); the built-in ones are the entries
+        below. A run in a worker process needs the same call there: use ``--workers 1`` or register it at the
+        import of a module the workers import.
+        """
+        if name in self._entries:
+            from videodrive.envs.errors import ConfigError
+
+            raise ConfigError(f"agent {name!r} is registered already (as {self._entries[name]})")
+        self._entries[name] = target
+
+    def unregister(self, name: str) -> None:
+        """Remove an agent added by :meth:`register`."""
+        del self._entries[name]
 
     def __getitem__(self, name: str) -> type[Agent]:
         module, cls = self._entries[name].split(":")
@@ -52,6 +70,10 @@ AGENTS: Mapping[str, type[Agent]] = _Registry(
 )
 
 
+#: The preset an agent is built with when none is named.
+DEFAULT_PRESET = "paper"
+
+
 def check_agent_name(name: str) -> None:
     """Raise :class:`~videodrive.envs.errors.ConfigError` listing the valid names when ``name`` is not one."""
     if name not in AGENTS:
@@ -70,24 +92,38 @@ def check_preset_name(preset: str) -> None:
         raise ConfigError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
 
 
-def make_agent(name: str, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any) -> Agent:
-    """Build the agent called ``name`` for ``env``; learners take a ``preset`` and config ``overrides``."""
+def make_agent(name: str, env: gym.Env, seed: int | None = None, preset: str | None = None, **overrides: Any) -> Agent:
+    """Build the agent called ``name`` for ``env`` under ``preset`` (default ``paper``) with config ``overrides``.
+
+    A baseline has no settings: any preset gives the same agent, and an override is an error.
+    """
     check_agent_name(name)
+    preset = preset or DEFAULT_PRESET
     check_preset_name(preset)
-    cls = AGENTS[name]
-    if cls.learns:
-        return cls(env, seed=seed, preset=preset, **overrides)
-    if overrides:
-        from videodrive.envs.errors import ConfigError
-
-        raise ConfigError(f"agent {name!r} has no settings; got {sorted(overrides)}")
-    return cls(env, seed=seed)
+    return AGENTS[name](env, seed=seed, preset=preset, **overrides)
 
 
-def load_agent(name: str, path: Any, env: gym.Env, **kwargs: Any) -> Agent:
+def load_agent(name: str, path: Any, env: gym.Env, **overrides: Any) -> Agent:
     """The agent ``name`` saved at ``path`` (see ``Agent.save``), for ``env``."""
     check_agent_name(name)
-    return AGENTS[name].load(path, env, **kwargs)
+    return AGENTS[name].load(path, env, **overrides)
 
 
-__all__ = ["AGENTS", "Agent", "IntelligentAgent", "RandomAgent", "check_agent_name", "check_preset_name", "load_agent", "make_agent"]
+# ------------------------------------------------ the agents' metadata, read from their classes
+def display_name(name: str) -> str:
+    """What tables and figures call agent ``name`` (its class's ``display_name``; an unknown name as it is)."""
+    return AGENTS[name].display_name if name in AGENTS else name
+
+
+def paper_learners() -> list[str]:
+    """The paper's five learners, in registry order."""
+    return [name for name in AGENTS if AGENTS[name].paper_learner]
+
+
+def ma_sa_pairs() -> list[tuple[str, str]]:
+    """The ``(MA, SA)`` pairs of the paper's learners (PG, A2C), in registry order."""
+    return list(dict.fromkeys(AGENTS[name].pair for name in AGENTS if AGENTS[name].pair is not None))
+
+
+__all__ = ["AGENTS", "Agent", "DEFAULT_PRESET", "IntelligentAgent", "RandomAgent", "check_agent_name", "check_preset_name",
+           "display_name", "load_agent", "ma_sa_pairs", "make_agent", "paper_learners"]

@@ -37,6 +37,7 @@ class ActorCritic(PolicyGradient):
     """A2C: the PG actors with a state-value critic giving TD(0) advantages."""
 
     Config = A2CConfig
+    pair = ("a2c-ma", "a2c-sa")
 
     def build(self) -> None:
         super().build()
@@ -88,6 +89,7 @@ class A2CMultiAgent(ActorCritic):
     """``a2c-ma``: dual-actor (speed φ1, angle φ2), single-critic A2C."""
 
     name = "a2c-ma"
+    display_name = "A2C-MA"
     factored = True
 
 
@@ -95,6 +97,7 @@ class A2CSingleAgent(ActorCritic):
     """``a2c-sa``: one joint actor plus a critic."""
 
     name = "a2c-sa"
+    display_name = "A2C-SA"
     factored = False
 
 

@@ -1,28 +1,52 @@
-"""What every agent offers: an SB3-like interface over the videodrive layout.
+"""The one contract every agent keeps — the paper's learners, the baselines and the SB3 references.
 
-``predict(obs)`` returns one action of the env's ``MultiDiscrete([n_speeds,
-n_angles])`` space; ``learn(total_episodes=… | total_steps=…, callback=…)``
-trains (a no-op for the fixed baselines); ``save(path)`` / ``Agent.load(path,
-env)`` store and restore it. Agents are built by name with
-:func:`videodrive.agents.make_agent`.
+An agent is built from ``(env, seed, preset, **overrides)`` (by name: :func:`videodrive.agents.make_agent`)
+and offers:
+
+* ``predict(obs, deterministic)`` — one action of the env's ``MultiDiscrete([n_speeds, n_angles])`` space;
+* ``learn(total_episodes=… | total_steps=…, callback, log_path, tensorboard_dir, checkpoint_path,
+  checkpoint_every, progress)`` — the training loop of :class:`Agent` plays whole episodes through the one
+  episode player (:func:`videodrive.envs.episode.play_episode`) and hands each one to the algorithm's hooks
+  (``act``, ``on_step``, ``end_episode``, ``flush``); a baseline plays and logs its episodes and learns
+  nothing. An algorithm with a loop of its own (SB3) overrides ``learn`` and keeps the same arguments;
+* ``save(path, resumable)`` / ``Agent.load(path, env)`` — one checkpoint format
+  (:mod:`videodrive.agents.checkpoint`); ``spaces()`` — what a checkpoint must match;
+* counters ``episodes_done``, ``steps_done``, ``updates_done``; ``training_records`` (the last ``learn``'s
+  log); ``seed``, ``rng`` (numpy, what a stochastic baseline draws from); ``config`` (the frozen config
+  dataclass, ``None`` for a baseline) and ``preset``;
+* class metadata, the one place each agent's names are written: ``name`` (the registry's and the CLI's),
+  ``display_name`` (the tables'), ``learns``, ``paper_learner`` (one of the paper's five learners) and
+  ``pair`` (the ``(MA, SA)`` names of the multi-/single-agent pair it belongs to).
+
+Adding an agent is one class here-on and one line in the registry (``videodrive.agents.AGENTS``).
 """
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from videodrive.envs.errors import SpaceError
+from videodrive.agents.network_config import NetworkConfig
+from videodrive.envs.episode import Episode, Step, play_episode
+from videodrive.envs.errors import ConfigError, SpaceError
 
-#: ``callback(agent, episode)`` runs after every training episode (an
+if TYPE_CHECKING:
+    from videodrive.agents.training_log import TrainingLog
+
+#: ``callback(agent, record)`` runs after every training episode (an
 #: :class:`~videodrive.agents.training_log.EpisodeRecord`); returning False stops training.
 Callback = Callable[[Any, Any], "bool | None"]
+
+#: The training budget of ``learn()`` given none, for an agent without a config: the paper's 1500 episodes.
+DEFAULT_EPISODES = 1500
 
 
 def action_sizes(env: gym.Env) -> tuple[int, int]:
@@ -41,48 +65,231 @@ def action_sizes(env: gym.Env) -> tuple[int, int]:
     return int(space.nvec[0]), int(space.nvec[1])
 
 
+def episode_seed(seed: int, episode: int) -> int:
+    """The env reset seed of training episode ``episode`` (0-based) of a run seeded ``seed``."""
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+def plain(value: Any) -> Any:
+    """Tuples → lists, recursively (so a config compares equal after a JSON or checkpoint round trip)."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value
+
+
+def config_dict(config: Any) -> dict[str, Any]:
+    """A config dataclass as plain values (what checkpoints and the result store record); ``{}`` for None."""
+    return plain(asdict(config)) if config is not None else {}
+
+
+def config_from_dict(config_cls: type, stored: dict[str, Any]) -> dict[str, Any]:
+    """Keyword arguments of ``config_cls`` rebuilt from :func:`config_dict`'s output (lists back to tuples)."""
+    out = dict(stored)
+    for f in fields(config_cls):
+        if f.name == "network" and isinstance(out.get("network"), dict):
+            out["network"] = NetworkConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in out["network"].items()})
+    return out
+
+
+@dataclass(frozen=True)
+class Budget:
+    """A ``learn()`` budget: a total of episodes, or else of env steps, counted over the agent's whole life."""
+
+    episodes: int | None
+    steps: int | None
+
+    def spent(self, episodes_done: int, steps_done: int) -> bool:
+        return episodes_done >= self.episodes if self.episodes is not None else steps_done >= self.steps
+
+
 class Agent(ABC):
-    """A policy for an env with the videodrive observation/action layout."""
+    """The agent contract (see the module docstring); subclasses set the metadata and ``predict``."""
 
-    #: The name the agent is registered under (set by the registry).
-    name: str = ""
-    #: Whether the agent trains (``learn``) or is a fixed baseline.
-    learns: bool = False
+    # ------------------------------------------------------------- metadata
+    #: The name the registry and the command line know the agent by (``pg-ma``).
+    name: ClassVar[str] = ""
+    #: The name the tables and figures show (``PG-MA``).
+    display_name: ClassVar[str] = ""
+    #: Whether ``learn`` trains (False: a fixed baseline that only plays).
+    learns: ClassVar[bool] = False
+    #: One of the paper's five learners (Tables 1 and 2, the claims of §7).
+    paper_learner: ClassVar[bool] = False
+    #: ``(MA name, SA name)`` of the multi-/single-agent pair the agent belongs to (Figure 5, the MA-vs-SA claim).
+    pair: ClassVar[tuple[str, str] | None] = None
+    #: The frozen config dataclass of the agent's settings (None: the agent has none).
+    Config: ClassVar[type | None] = None
+    #: Episodes between mid-training checkpoints (each also needs an update in that episode).
+    checkpoint_every: ClassVar[int] = 1
 
-    def __init__(self, env: gym.Env, seed: int | None = None, **kwargs: Any):
+    def __init__(self, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any):
+        from videodrive.agents.presets import preset_config
+
+        self.env = env
         self.action_space = env.action_space
-        self.seed = seed
-        self.rng = np.random.default_rng(seed)
+        self.n_speeds, self.n_angles = action_sizes(env)
+        self.seed = int(seed) if seed is not None else int(np.random.SeedSequence().entropy % 2**31)
+        self.preset = preset
+        if self.Config is None:
+            if overrides:
+                raise ConfigError(f"agent {self.name!r} has no settings; got {sorted(overrides)}")
+            self.config = None
+        else:
+            self.config = preset_config(type(self), preset, **overrides)
+        self.rng = np.random.default_rng(self.seed)
+        self.episodes_done = 0
+        self.steps_done = 0
+        self.updates_done = 0
+        self.training_records: list[Any] = []
 
     @abstractmethod
     def predict(self, obs: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
         """The action to take in ``obs``."""
 
+    # ------------------------------------------------- training-loop hooks
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The action to take while training (exploring)."""
+        return self.predict(obs, deterministic=False)
+
+    def begin_episode(self) -> None:
+        """Called before every training episode."""
+
+    def on_step(self, step: Step) -> None:
+        """Called after every training step (off-policy learners store and learn here)."""
+
+    def end_episode(self, episode: Episode) -> None:
+        """Called after every training episode (on-policy learners batch and update here)."""
+
+    def flush(self) -> None:
+        """Called when ``learn`` stops: update on a partial batch, if any."""
+
+    #: Whether the training episodes keep their observations and actions (what an on-policy update needs).
+    records_episodes: ClassVar[bool] = False
+
+    def logged_reward(self, episode: Episode) -> float:
+        """The episode reward written to the training log."""
+        return episode.reward
+
+    @property
+    def max_episodes(self) -> int:
+        """The training budget when ``learn`` is given none."""
+        return self.config.max_episodes if self.config is not None else DEFAULT_EPISODES
+
+    # ------------------------------------------------------------ training
     def learn(
         self,
         total_episodes: int | None = None,
         total_steps: int | None = None,
         callback: Callback | None = None,
-        **kwargs: Any,
+        log_path: str | os.PathLike[str] | None = None,
+        tensorboard_dir: str | os.PathLike[str] | None = None,
+        checkpoint_path: str | os.PathLike[str] | None = None,
+        checkpoint_every: int | None = None,
+        progress: bool = False,
     ) -> Agent:
-        """Train until ``total_episodes`` episodes or ``total_steps`` env steps in all; baselines do nothing."""
+        """Train until the agent has played ``total_episodes`` episodes (or ``total_steps`` env steps) in all.
+
+        Totals count everything this agent has played, so a loaded checkpoint continues to the same total. With
+        neither, trains :attr:`max_episodes`. ``callback(agent, record)`` runs after each episode and stops
+        training by returning False. ``log_path`` appends one CSV row per episode; ``checkpoint_path`` is
+        rewritten at the end and after an episode that ended with an update, every ``checkpoint_every``
+        episodes (default: the class's :attr:`checkpoint_every`).
+        """
+        from videodrive.agents.training_log import TrainingLog, training_budget
+
+        budget = Budget(*training_budget(total_episodes, total_steps, self.max_episodes))
+        total, initial, unit = ((budget.episodes, self.episodes_done, "episode") if budget.episodes is not None
+                                else (budget.steps, self.steps_done, "step"))
+        with TrainingLog(log_path, tensorboard_dir, total=total, initial=initial, unit=unit, progress=progress,
+                         desc=self.name) as log:
+            self.train(budget, log, callback, checkpoint_path, checkpoint_every or self.checkpoint_every)
+        self.training_records = log.records
+        if checkpoint_path is not None:
+            self.save(checkpoint_path)
         return self
 
-    def save(self, path: str | Path, resumable: bool = True) -> Path:
-        """Write the agent to ``path`` (a torch checkpoint); returns the path.
+    def train(self, budget: Budget, log: TrainingLog, callback: Callback | None,
+              checkpoint_path: str | os.PathLike[str] | None, checkpoint_every: int) -> None:
+        """The training loop behind :meth:`learn`: episodes through the one episode player, each handed to the
+        hooks, logged, and checkpointed after an update every ``checkpoint_every`` episodes."""
+        from videodrive.agents.training_log import EpisodeRecord
 
-        ``resumable=False`` may leave out state needed only to resume training exactly.
+        while not budget.spent(self.episodes_done, self.steps_done):
+            self.begin_episode()
+            episode = play_episode(self.env, self.act, seed=episode_seed(self.seed, self.episodes_done),
+                                   on_step=self.on_step, record=self.records_episodes)
+            self.episodes_done += 1
+            self.steps_done += episode.steps
+            updates = self.updates_done
+            self.end_episode(episode)
+            record = EpisodeRecord(self.episodes_done, self.logged_reward(episode), episode.steps,
+                                   episode.termination, log.elapsed(), self.steps_done, episode.frames)
+            log.add(record)
+            if checkpoint_path is not None and self.updates_done != updates and self.episodes_done % checkpoint_every == 0:
+                self.save(checkpoint_path)
+            if callback is not None and callback(self, record) is False:
+                break
+        self.flush()
+
+    # --------------------------------------------------------- checkpoints
+    def spaces(self) -> dict[str, Any]:
+        """What a checkpoint must match to be loaded for an env: the action sizes (networks add their shapes)."""
+        return {"n_speeds": self.n_speeds, "n_angles": self.n_angles}
+
+    def state(self, resumable: bool = True) -> dict[str, Any]:
+        """The algorithm's state beyond the counters and ``rng`` (networks, optimisers, a replay memory).
+
+        ``resumable=False`` may leave out what only an exact resume of training needs.
         """
+        return {}
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state`."""
+
+    def save(self, path: str | os.PathLike[str], resumable: bool = True) -> Path:
+        """Write the agent to ``path`` (a torch checkpoint, written atomically); returns the path."""
         from videodrive.agents import checkpoint
 
-        return checkpoint.save(path, self.name, {"seed": self.seed}, {}, {"rng": self.rng.bit_generator.state})
+        state = {
+            "rng": self.rng.bit_generator.state,
+            "counters": {"episodes": self.episodes_done, "steps": self.steps_done, "updates": self.updates_done},
+            "algorithm": self.state(resumable),
+        }
+        config = {"seed": self.seed, "preset": self.preset, "config": config_dict(self.config)}
+        return checkpoint.save(path, self.name, config, self.spaces(), state)
 
     @classmethod
-    def load(cls, path: str | Path, env: gym.Env, **kwargs: Any) -> Agent:
-        """The agent stored at ``path``, for ``env``."""
+    def load(cls, path: str | os.PathLike[str], env: gym.Env, **overrides: Any) -> Agent:
+        """The agent saved at ``path``, for ``env`` (which must have the spaces it was saved for)."""
         from videodrive.agents import checkpoint
 
         data = checkpoint.load(path, cls.name)
-        agent = cls(env, seed=data["config"]["seed"], **kwargs)
-        agent.rng.bit_generator.state = data["state"]["rng"]
+        stored = config_from_dict(cls.Config, data["config"]["config"]) if cls.Config is not None else {}
+        agent = cls(env, seed=data["config"]["seed"], preset=data["config"]["preset"], **{**stored, **overrides})
+        checkpoint.check_spaces(data, agent.spaces(), path)
+        state = data["state"]
+        agent.rng.bit_generator.state = state["rng"]
+        c = state["counters"]
+        agent.episodes_done, agent.steps_done, agent.updates_done = c["episodes"], c["steps"], c["updates"]
+        agent.load_state(state["algorithm"])
         return agent
+
+
+class NetworkAgent(Agent):
+    """An agent whose config has a ``network`` (:class:`NetworkConfig`): the paper's learners and the SB3 references.
+
+    Adds the map shape the network takes (checked against the env) and the network's sizes to :meth:`spaces`.
+    """
+
+    learns = True
+
+    def __init__(self, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any):
+        from videodrive.agents.network import map_shape
+
+        super().__init__(env, seed, preset, **overrides)
+        self.map_shape = map_shape(env.observation_space, self.config.network)
+
+    def spaces(self) -> dict[str, Any]:
+        """Action sizes, map shape and network sizes."""
+        return {**super().spaces(), "map_shape": list(self.map_shape), "network": plain(asdict(self.config.network))}

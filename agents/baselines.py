@@ -1,11 +1,14 @@
-"""The paper's two non-learning baselines (§7.2): the random and the intelligent agent."""
+"""The paper's two non-learning baselines (§7.2): the random and the intelligent agent.
+
+Both keep the agent contract (:class:`~videodrive.agents.base.Agent`): their ``learn`` plays and logs
+training episodes like a learner's and changes nothing, so the bench treats every agent alike.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from gymnasium import spaces
 
-from videodrive.agents.base import Agent, action_sizes
+from videodrive.agents.base import Agent
 from videodrive.envs import layout
 
 
@@ -13,12 +16,10 @@ class RandomAgent(Agent):
     """Picks speed and angle uniformly at random (seeded)."""
 
     name = "random"
+    display_name = "Random"
 
     def predict(self, obs, deterministic: bool = False) -> np.ndarray:
-        space = self.action_space
-        if isinstance(space, spaces.Discrete):
-            return np.int64(self.rng.integers(space.n))
-        return self.rng.integers(space.nvec).astype(np.int64)
+        return self.rng.integers(self.action_space.nvec).astype(np.int64)
 
 
 class IntelligentAgent(Agent):
@@ -33,11 +34,12 @@ class IntelligentAgent(Agent):
     """
 
     name = "intelligent"
+    display_name = "Intelligent"
 
-    def __init__(self, env, seed: int | None = None):
-        super().__init__(env, seed)
-        self.n_speeds, self.n_angles = action_sizes(env)
-        self.speed = self.n_speeds // 2  # ⌊(f_max + 1)/2⌋ with f_max = n_speeds − 1
+    @property
+    def speed(self) -> int:
+        """⌊(f_max + 1)/2⌋ with f_max = n_speeds − 1."""
+        return self.n_speeds // 2
 
     @staticmethod
     def choose_angle(x: float, p: float, q: float, theta_lane: float) -> float:

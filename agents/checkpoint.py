@@ -5,6 +5,11 @@ Written atomically (a temporary file renamed into place), read with
 only), and checked on load: a file that is not a videodrive checkpoint, one of
 another agent, or one whose spaces or network differ from the env's raises
 :class:`~videodrive.envs.errors.CheckpointError` saying which.
+
+Format version 2 (the one agent contract, :class:`videodrive.agents.base.Agent`): ``state`` holds ``rng``,
+``counters`` and the algorithm's own ``algorithm`` state. Version 1 files (videodrive before that contract)
+are read too: :func:`upgrade_v1` moves their state into the version-2 layout; any other version is refused,
+naming it.
 """
 
 from __future__ import annotations
@@ -14,12 +19,15 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from videodrive.envs.errors import CheckpointError
 
 FORMAT = "videodrive-agent"
-VERSION = 1
+VERSION = 2
+#: Versions :func:`load` reads (older ones upgraded on load).
+READABLE_VERSIONS = (1, 2)
 
 
 def save(path: str | os.PathLike[str], agent: str, config: dict[str, Any], spaces: dict[str, Any], state: dict[str, Any]) -> Path:
@@ -39,7 +47,7 @@ def save(path: str | os.PathLike[str], agent: str, config: dict[str, Any], space
 
 
 def load(path: str | os.PathLike[str], agent: str, spaces: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The checkpoint at ``path``, checked to be of ``agent`` and (if given) the same ``spaces``."""
+    """The checkpoint at ``path`` in the current layout, checked to be of ``agent`` and (if given) the same ``spaces``."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}; train an agent and save() it there first")
@@ -49,18 +57,37 @@ def load(path: str | os.PathLike[str], agent: str, spaces: dict[str, Any] | None
         raise CheckpointError(f"{path} is not a readable videodrive checkpoint ({type(exc).__name__}: {exc}); save it again") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a videodrive agent checkpoint (no {FORMAT!r} header)")
-    if data.get("version") != VERSION:
-        raise CheckpointError(f"{path} is checkpoint version {data.get('version')}, this videodrive reads version {VERSION}")
+    if data.get("version") not in READABLE_VERSIONS:
+        raise CheckpointError(f"{path} is checkpoint format version {data.get('version')}; this videodrive reads "
+                              f"versions {list(READABLE_VERSIONS)}: load it with the videodrive that wrote it, or retrain")
     if data["agent"] != agent:
         raise CheckpointError(f"{path} is a checkpoint of agent {data['agent']!r}, not {agent!r}; load it with make_agent({data['agent']!r}, …)")
+    if data["version"] == 1:
+        data = upgrade_v1(data)
     if spaces is not None:
         check_spaces(data, spaces, path)
     return data
 
 
+def upgrade_v1(data: dict[str, Any]) -> dict[str, Any]:
+    """A version-1 checkpoint in the version-2 layout.
+
+    Version 1 kept a learner's ``modules``/``optimizers``/``generator``/``extra`` beside ``rng`` and
+    ``counters``; an SB3 reference's ``sb3_zip`` and ``episodes`` (no rng); a baseline's ``rng`` alone, with
+    no preset and no spaces (``spaces`` becomes None: nothing to check).
+    """
+    old = dict(data["state"])
+    seed = data["config"]["seed"]
+    rng = old.pop("rng", None) or np.random.default_rng(seed).bit_generator.state
+    counters = old.pop("counters", None) or {"episodes": int(old.pop("episodes", 0)), "steps": 0, "updates": 0}
+    config = {"preset": "paper", "config": {}, **data["config"]}
+    return {**data, "version": VERSION, "config": config, "spaces": data["spaces"] or None,
+            "state": {"rng": rng, "counters": counters, "algorithm": old}}
+
+
 def check_spaces(data: dict[str, Any], spaces: dict[str, Any], path: str | os.PathLike[str]) -> None:
     """Raise :class:`CheckpointError` when checkpoint ``data`` was saved for other ``spaces`` (action sizes, map, network)."""
-    if data["spaces"] != spaces:
+    if data["spaces"] is not None and data["spaces"] != spaces:
         diff = {k: (data["spaces"].get(k), v) for k, v in spaces.items() if data["spaces"].get(k) != v}
         raise CheckpointError(
             f"{path} was saved for other spaces or another network shape: (checkpoint, this env) = {diff}; "

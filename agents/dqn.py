@@ -26,6 +26,7 @@ from videodrive.agents.learner import Learner, LearnerConfig, adam, minibatches
 from videodrive.agents.network import NetworkConfig, Torso
 from videodrive.agents.returns import dueling_q
 from videodrive.envs import layout
+from videodrive.envs.episode import Step
 
 
 @dataclass(frozen=True)
@@ -106,7 +107,9 @@ class DuelingDQN(Learner):
     """``dueling-dqn-sa``: Dueling DQN over the flattened joint action."""
 
     name = "dueling-dqn-sa"
+    display_name = "DuelingDQN-SA"
     Config = DQNConfig
+    records_episodes = False  # it learns from its replay memory, filled in on_step
     checkpoint_every = 25  # a checkpoint holds the replay memory (≈ 1 GB at w = 224)
 
     def build(self) -> None:
@@ -144,13 +147,13 @@ class DuelingDQN(Learner):
             return np.array([self.rng.integers(self.n_speeds), self.rng.integers(self.n_angles)], dtype=np.int64)
         return self.predict(obs)
 
-    def play_episode(self):
+    def begin_episode(self) -> None:
         self._episode_steps = 0
-        return super().play_episode()
 
-    def on_step(self, obs, action, reward, next_obs, terminated, truncated) -> None:
+    def on_step(self, step: Step) -> None:
         c = self.config
-        self.memory.add(obs, layout.flatten_action(action[0], action[1], self.n_angles), reward, next_obs, terminated)
+        action = layout.flatten_action(step.action[0], step.action[1], self.n_angles)
+        self.memory.add(step.obs, action, step.reward, step.next_obs, step.terminated)
         self._episode_steps += 1
         step = self.steps_in_training
         if step >= c.learning_starts and step % c.train_freq == 0 and len(self.memory) >= c.batch_size:

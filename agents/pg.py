@@ -23,6 +23,7 @@ import torch
 from videodrive.agents.learner import (
     Learner, LearnerConfig, Rollout, minibatches, rollout_from_state, rollout_state, stack_rollouts,
 )
+from videodrive.envs.episode import Episode
 from videodrive.agents.policy import ActorSet
 from videodrive.agents.returns import discounted_returns
 
@@ -41,6 +42,7 @@ class PolicyGradient(Learner):
     """Vanilla PG with a constant baseline, batched over K episodes."""
 
     Config = PGConfig
+    pair = ("pg-ma", "pg-sa")
     factored: bool = True
 
     def build(self) -> None:
@@ -54,8 +56,8 @@ class PolicyGradient(Learner):
         maps, scalars = self.tensors(obs)
         return self.policy.act(maps, scalars, deterministic, self.generator)[0].numpy()
 
-    def end_episode(self, rollout: Rollout) -> None:
-        self.batch.append(rollout)
+    def end_episode(self, episode: Episode) -> None:
+        self.batch.append(Rollout.from_episode(episode))
         if len(self.batch) >= self.config.episodes_per_update:
             self.flush()
 
@@ -86,7 +88,7 @@ class PolicyGradient(Learner):
             opt = self.optimizers[name]
             opt.zero_grad()
             for mb in minibatches(n, self.config.minibatch):
-                dist = torch.distributions.Categorical(logits=self.policy.actors[name](data["maps"][mb], data["scalars"][mb]))
+                dist = self.policy.distribution(name, data["maps"][mb], data["scalars"][mb])
                 logp = dist.log_prob(self.policy.targets(data["actions"][mb])[name])
                 loss = -(logp * adv[mb]).sum() / n - self.config.entropy_coef * dist.entropy().sum() / n
                 loss.backward()
@@ -104,6 +106,7 @@ class PGMultiAgent(PolicyGradient):
     """``pg-ma``: dual-actor PG, φ1 for speed and φ2 for angle."""
 
     name = "pg-ma"
+    display_name = "PG-MA"
     factored = True
 
 
@@ -111,4 +114,5 @@ class PGSingleAgent(PolicyGradient):
     """``pg-sa``: one actor over the flattened joint action."""
 
     name = "pg-sa"
+    display_name = "PG-SA"
     factored = False

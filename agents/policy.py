@@ -61,13 +61,12 @@ class ActorSet(nn.Module):
             return {"speed": actions[:, 0], "angle": actions[:, 1]}
         return {"joint": actions[:, 0] * self.n_angles + actions[:, 1]}
 
-    def log_prob(self, name: str, maps: torch.Tensor, scalars: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log π_name(action | s) of actor ``name`` for a batch (B,)."""
-        return Categorical(logits=self.actors[name](maps, scalars)).log_prob(self.targets(actions)[name])
+    def distribution(self, name: str, maps: torch.Tensor, scalars: torch.Tensor) -> Categorical:
+        """π_name(· | s) of actor ``name`` for a batch of states; its ``log_prob`` of :meth:`targets` is log π_name(a | s).
 
-    def joint_log_prob(self, maps: torch.Tensor, scalars: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log π(f, a | s): the sum over the actors (one term for SA)."""
-        return sum(self.log_prob(name, maps, scalars, actions) for name in self.actors)
+        For MA the joint log-probability is the sum over the two actors' (the appendix's decomposition).
+        """
+        return Categorical(logits=self.actors[name](maps, scalars))
 
     @torch.no_grad()
     def act(self, maps: torch.Tensor, scalars: torch.Tensor, deterministic: bool, generator: torch.Generator | None) -> torch.Tensor:

@@ -31,11 +31,15 @@ from videodrive.envs.errors import ConfigError
 #: The ``fast`` preset's network (see the module docstring).
 FAST_NETWORK = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32)
 
-#: preset → agent name (or "*" for all) → config overrides.
+#: Who a preset's overrides apply to besides an agent's own name: every agent, or the paper's five learners.
+ALL_AGENTS = "*"
+PAPER_LEARNERS = "paper-learners"
+
+#: preset → agent name (or :data:`ALL_AGENTS`, :data:`PAPER_LEARNERS`) → config overrides.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {},
     "fast": {
-        "*": {"network": FAST_NETWORK, "lr": 1e-3},
+        ALL_AGENTS: {"network": FAST_NETWORK, "lr": 1e-3},
         "dueling-dqn-sa": {"eps_decay_steps": 4000, "learning_starts": 256, "train_freq": 16, "target_update": 10},
         "sb3-ppo": {"lr": 3e-4},
         "sb3-a2c": {"lr": 7e-4},
@@ -44,19 +48,26 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                      "target_update_interval": 160, "exploration_steps": 4000},
         },
     },
-    "tuned": {name: {"lr": 1e-4} for name in ("pg-ma", "pg-sa", "a2c-ma", "a2c-sa", "dueling-dqn-sa")},
+    "tuned": {PAPER_LEARNERS: {"lr": 1e-4}},
 }
 
 
-def preset_config(config_cls: type, agent: str, preset: str, **overrides: Any):
-    """The ``config_cls`` instance of ``preset`` for ``agent``, with ``overrides`` on top."""
+def preset_config(agent_cls: type, preset: str, **overrides: Any):
+    """The config of ``agent_cls`` (its ``Config`` dataclass) under ``preset``, with ``overrides`` on top.
+
+    A preset's entries apply in this order: :data:`ALL_AGENTS`, :data:`PAPER_LEARNERS` (when the agent is one
+    of the paper's learners), the agent's own name; keys the agent's config does not have are skipped.
+    """
     if preset not in PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+    config_cls, agent = agent_cls.Config, agent_cls.name
     valid = {f.name for f in fields(config_cls)}
     unknown = sorted(set(overrides) - valid)
     if unknown:
         raise ConfigError(f"unknown {agent} setting(s) {unknown}; valid settings are {sorted(valid)}")
-    values = {**PRESETS[preset].get("*", {}), **PRESETS[preset].get(agent, {})}
+    table = PRESETS[preset]
+    groups = [ALL_AGENTS, *([PAPER_LEARNERS] if agent_cls.paper_learner else []), agent]
+    values = {k: v for group in groups for k, v in table.get(group, {}).items()}
     values = {k: v for k, v in values.items() if k in valid}
     values.update(overrides)
     return config_cls(**values)

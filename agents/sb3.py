@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import io
 import os
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -27,11 +26,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from videodrive.agents import checkpoint
-from videodrive.agents.base import Agent, Callback, action_sizes
-from videodrive.agents.learner import _config_overrides, _plain, resolve_device
+from videodrive.agents.base import Budget, Callback, NetworkAgent
+from videodrive.agents.learner import resolve_device
 from videodrive.agents.network import NetworkConfig, Torso, map_shape
-from videodrive.agents.training_log import EpisodeRecord, TrainingLog, training_budget
+from videodrive.agents.training_log import EpisodeRecord, TrainingLog
 from videodrive.envs import layout
 from videodrive.envs.wrappers import FlattenAction
 
@@ -64,21 +62,21 @@ class SB3Config:
 
 
 @dataclass(frozen=True)
-class PPOConfig(SB3Config):
+class SB3PPOConfig(SB3Config):
     """PPO: rollouts of 512 steps, minibatches of 128, 4 epochs (smaller than SB3's 2048/64/10, for a CPU)."""
 
     algo: dict[str, Any] = field(default_factory=lambda: {"n_steps": 512, "batch_size": 128, "n_epochs": 4})
 
 
 @dataclass(frozen=True)
-class A2CConfig(SB3Config):
+class SB3A2CConfig(SB3Config):
     """A2C: SB3's defaults (n_steps 5, RMSprop at 7e-4)."""
 
     lr: float = 7e-4
 
 
 @dataclass(frozen=True)
-class DQNConfig(SB3Config):
+class SB3DQNConfig(SB3Config):
     """DQN on the flat action with the paper's replay memory 5000 and batch 128 (as ``dueling-dqn-sa``)."""
 
     lr: float = 1e-4
@@ -121,6 +119,7 @@ class _EpisodeCallback(BaseCallback):
                 continue
             a = self.agent
             a.episodes_done += 1
+            a.steps_done = int(self.num_timesteps)
             ep = info["episode"]
             record = EpisodeRecord(a.episodes_done, float(ep["r"]), int(ep["l"]), info.get("termination"), self.log.elapsed(), int(self.num_timesteps))
             self.log.add(record)
@@ -131,36 +130,24 @@ class _EpisodeCallback(BaseCallback):
         return keep
 
 
-class SB3Agent(Agent):
-    """An SB3 algorithm with the paper's torso behind the videodrive agent interface."""
+class SB3Agent(NetworkAgent):
+    """An SB3 algorithm with the paper's torso behind the agent contract: SB3's own training loop and model
+    zip; the rest (counters, checkpoint envelope, spaces) is :class:`~videodrive.agents.base.Agent`'s."""
 
-    learns = True
     Config: ClassVar[type[SB3Config]] = SB3Config
     algorithm: ClassVar[type[BaseAlgorithm]]
     flat: ClassVar[bool] = False  # acts on the flattened joint action (DQN)
 
     def __init__(self, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any):
-        from videodrive.agents.presets import preset_config
-
-        super().__init__(env, seed)
-        self.n_speeds, self.n_angles = action_sizes(env)
-        self.preset = preset
-        self.config = preset_config(self.Config, self.name, preset, **overrides)
-        self.map_shape = map_shape(env.observation_space, self.config.network)
-        self.env = env
+        super().__init__(env, seed, preset, **overrides)
         self.train_env = Monitor(FlattenAction(env) if self.flat else env)
-        self.episodes_done = 0
         c = self.config
         self.model = self.algorithm(
-            "MultiInputPolicy", self.train_env, learning_rate=c.lr, gamma=c.gamma, seed=seed,
+            "MultiInputPolicy", self.train_env, learning_rate=c.lr, gamma=c.gamma, seed=self.seed,
             device=resolve_device(c.device),
             policy_kwargs={"features_extractor_class": TorsoExtractor, "features_extractor_kwargs": {"network": c.network}, "net_arch": []},
             **c.algo,
         )
-
-    @property
-    def steps_done(self) -> int:
-        return int(self.model.num_timesteps)
 
     def predict(self, obs, deterministic: bool = False) -> np.ndarray:
         action, _ = self.model.predict(obs, deterministic=deterministic)
@@ -168,62 +155,34 @@ class SB3Agent(Agent):
             return np.array(layout.unflatten_action(int(action), self.n_angles), dtype=np.int64)
         return np.asarray(action, dtype=np.int64)
 
-    def learn(
-        self,
-        total_episodes: int | None = None,
-        total_steps: int | None = None,
-        callback: Callback | None = None,
-        log_path: str | os.PathLike[str] | None = None,
-        tensorboard_dir: str | os.PathLike[str] | None = None,
-        checkpoint_path: str | os.PathLike[str] | None = None,
-        progress: bool = False,
-        **kwargs: Any,
-    ) -> SB3Agent:
-        """Train until ``total_episodes`` episodes (or ``total_steps`` env steps) in all; see :meth:`Learner.learn`."""
-        total_episodes, total_steps = training_budget(total_episodes, total_steps, self.config.max_episodes)
-        if total_episodes is not None:
-            if self.episodes_done >= total_episodes:
-                return self
-            budget, total, initial, unit = 10**12, total_episodes, self.episodes_done, "episode"
-        else:
-            if self.steps_done >= total_steps:
-                return self
-            budget, total, initial, unit = total_steps - self.steps_done, total_steps, self.steps_done, "step"
-        with TrainingLog(log_path, tensorboard_dir, total=total, initial=initial, unit=unit, progress=progress, desc=self.name) as log:
-            self.model.learn(budget, callback=_EpisodeCallback(self, log, total_episodes, callback), reset_num_timesteps=False)
-        self.training_records = log.records
-        if checkpoint_path is not None:
-            self.save(checkpoint_path)
-        return self
+    def train(self, budget: Budget, log: TrainingLog, callback: Callback | None,
+              checkpoint_path: str | os.PathLike[str] | None, checkpoint_every: int) -> None:
+        """SB3's own training loop until the budget is spent; the checkpoint is written at the end only."""
+        steps = int(self.model.num_timesteps)
+        if budget.spent(self.episodes_done, steps):
+            return
+        n_steps = 10**12 if budget.episodes is not None else budget.steps - steps
+        self.model.learn(n_steps, callback=_EpisodeCallback(self, log, budget.episodes, callback), reset_num_timesteps=False)
+        self.steps_done = int(self.model.num_timesteps)
 
-    def spaces(self) -> dict[str, Any]:
-        return {"n_speeds": self.n_speeds, "n_angles": self.n_angles, "map_shape": list(self.map_shape), "network": _plain(asdict(self.config.network))}
-
-    def save(self, path: str | os.PathLike[str], resumable: bool = True) -> Path:
-        """The SB3 model's own zip (no replay buffer), inside a videodrive checkpoint (so loading checks agent and spaces)."""
+    def state(self, resumable: bool = True) -> dict[str, Any]:
+        """The SB3 model's own zip (no replay buffer)."""
         buf = io.BytesIO()
         self.model.save(buf)
-        state = {"sb3_zip": torch.frombuffer(bytearray(buf.getvalue()), dtype=torch.uint8), "episodes": self.episodes_done}
-        config = {"seed": self.seed, "preset": self.preset, "config": _plain(asdict(self.config))}
-        return checkpoint.save(path, self.name, config, self.spaces(), state)
+        return {"sb3_zip": torch.frombuffer(bytearray(buf.getvalue()), dtype=torch.uint8)}
 
-    @classmethod
-    def load(cls, path: str | os.PathLike[str], env: gym.Env, **kwargs: Any) -> SB3Agent:
-        data = checkpoint.load(path, cls.name)
-        overrides = {**_config_overrides(data["config"]["config"]), **kwargs}
-        agent = cls(env, seed=data["config"]["seed"], preset=data["config"]["preset"], **overrides)
-        checkpoint.check_spaces(data, agent.spaces(), path)
-        zip_bytes = io.BytesIO(data["state"]["sb3_zip"].numpy().tobytes())
-        agent.model = cls.algorithm.load(zip_bytes, env=agent.train_env, device=agent.model.device)
-        agent.episodes_done = int(data["state"]["episodes"])
-        return agent
+    def load_state(self, state: dict[str, Any]) -> None:
+        zip_bytes = io.BytesIO(state["sb3_zip"].numpy().tobytes())
+        self.model = self.algorithm.load(zip_bytes, env=self.train_env, device=self.model.device)
+        self.steps_done = int(self.model.num_timesteps)
 
 
 class SB3PPO(SB3Agent):
     """``sb3-ppo``: SB3 PPO on the MultiDiscrete action."""
 
     name = "sb3-ppo"
-    Config = PPOConfig
+    display_name = "SB3-PPO"
+    Config = SB3PPOConfig
     algorithm = PPO
 
 
@@ -231,7 +190,8 @@ class SB3A2C(SB3Agent):
     """``sb3-a2c``: SB3 A2C on the MultiDiscrete action."""
 
     name = "sb3-a2c"
-    Config = A2CConfig
+    display_name = "SB3-A2C"
+    Config = SB3A2CConfig
     algorithm = A2C
 
 
@@ -239,6 +199,7 @@ class SB3DQN(SB3Agent):
     """``sb3-dqn``: SB3 DQN (not dueling) on the flattened joint action."""
 
     name = "sb3-dqn"
-    Config = DQNConfig
+    display_name = "SB3-DQN"
+    Config = SB3DQNConfig
     algorithm = StepEpsilonDQN
     flat = True

@@ -24,11 +24,12 @@ import gymnasium as gym
 from tqdm import tqdm
 
 import videodrive.envs  # noqa: F401  (registers the env ids)
-from videodrive.agents import AGENTS, Agent, check_agent_name, check_preset_name
+from videodrive.agents import AGENTS, check_agent_name, check_preset_name
+from videodrive.bench.env_specs import parse_env_spec
 from videodrive.bench.executors import make_executor
 from videodrive.bench.profiles import Profile
 from videodrive.bench.runner import RunSpec
-from videodrive.bench.store import ResultStore, RunKey
+from videodrive.bench.store import NO_PRESET, ResultStore, RunKey
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs import registry as envs_registry
 from videodrive.envs.errors import ConfigError
@@ -36,18 +37,6 @@ from videodrive.envs.paths import Found
 
 #: The three built-in synthetic clips, the stand-ins for the paper's V1, V2, V3.
 SYNTHETIC_ENVS = ("synthetic:straight-day", "synthetic:curved-day", "synthetic:curved-night")
-BASELINE_AGENTS = ("random", "intelligent")
-VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
-
-
-@dataclass
-class Episode:
-    """What one episode gave."""
-
-    reward: float
-    steps: int
-    frames: int
-    termination: str | None
 
 
 def make_env(spec: str, mode: str, cache_dir: str | os.PathLike[str] | None = None, **config: Any) -> gym.Env:
@@ -62,7 +51,7 @@ def make_env(spec: str, mode: str, cache_dir: str | os.PathLike[str] | None = No
 
 def check_env_spec(spec: str) -> str | None:
     """The gymnasium id ``spec`` names, or None for a video; one clear error for an unknown or refused env name."""
-    if not envs_registry.is_env_name(spec) or os.path.exists(spec):
+    if parse_env_spec(spec).kind != "registered":
         return None
     env_id = envs_registry.resolve(spec)
     if env_id == VIDEO_DRIVE_ID:
@@ -70,26 +59,7 @@ def check_env_spec(spec: str) -> str | None:
     return env_id
 
 
-def play_episode(env: gym.Env, agent: Agent, seed: int | None = None) -> Episode:
-    """Play one episode of ``agent`` (deterministic for deterministic agents) and return its totals."""
-    obs, info = env.reset(seed=seed)
-    start = info.get("frame", 0)  # adapters have no frames: their episodes count steps
-    total, steps, done = 0.0, 0, False
-    while not done:
-        obs, reward, terminated, truncated, info = env.step(agent.predict(obs))
-        total += float(reward)
-        steps += 1
-        done = terminated or truncated
-    return Episode(total, steps, info["frame"] - start if "frame" in info else steps, info["termination"])
-
-
 # ----------------------------------------------------------------- the grid
-def is_clip_name(spec: str) -> bool:
-    """Whether ``spec`` names a clip of the data folder by its stem (not a path, a synthetic clip or an env name)."""
-    return (not spec.startswith("synthetic:") and not os.path.exists(spec) and os.sep not in spec
-            and not spec.endswith(VIDEO_SUFFIXES) and not envs_registry.is_env_name(spec))
-
-
 def real_perception(data: Path, profile: Profile) -> dict[str, Any]:
     """The perception config of a real clip: the profile's detector (inside ``models/``), lanes, ground-plane depth."""
     model = data / "models" / profile.detector
@@ -106,7 +76,7 @@ def resolve_envs(profile: Profile, data: Found | None) -> tuple[list[tuple[str, 
     """
     out, notes, missing = [], [], []
     for spec in profile.envs:
-        if is_clip_name(spec):
+        if parse_env_spec(spec).kind == "clip":
             video = data.path / "videos" / f"{spec}.mp4" if data is not None else None
             if video is None or not video.is_file():
                 missing.append(spec)
@@ -136,7 +106,7 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
     specs = []
     for name, env_spec, env_config in envs:
         for agent in profile.agents:
-            preset = profile.preset if AGENTS[agent].learns else "-"
+            preset = profile.preset if AGENTS[agent].learns else NO_PRESET
             for seed in range(profile.seeds):
                 specs.append(RunSpec(RunKey(name, agent, preset, seed), env_spec, env_config, profile.episodes,
                                      profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir)))

@@ -4,7 +4,7 @@
 picklable :class:`RunSpec`, writes only inside the run's directory of the store, and never raises for a
 failing run — a crash is recorded as ``failed`` with its traceback and the grid goes on.
 
-Resuming: a finished run is skipped; an unfinished learner run with a checkpoint continues from it (its
+Resuming: a finished run is skipped; an unfinished run with a checkpoint continues from it (its
 partial training log is cut back to the episodes the checkpoint has seen, so no episode is logged twice); any
 other unfinished run starts again. Training is deterministic given the seed, so a resumed grid writes the same
 results as an uninterrupted one.
@@ -12,16 +12,17 @@ results as an uninterrupted one.
 
 from __future__ import annotations
 
-import inspect
 import os
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-from videodrive.bench.store import ResultStore, Run, RunKey
+from videodrive.agents.base import Agent
+from videodrive.bench.store import NO_PRESET, ResultStore, Run, RunKey
 
 #: Seed offset of the adapters' test episode (a seed no training episode of the run uses as its first).
 TEST_SEED_OFFSET = 1_000_003
@@ -41,7 +42,7 @@ class RunSpec:
 
     @property
     def preset(self) -> str | None:
-        return None if self.key.preset == "-" else self.key.preset
+        return None if self.key.preset == NO_PRESET else self.key.preset
 
 
 def execute(spec: RunSpec, store_root: str | os.PathLike[str], resume: bool = True) -> str:
@@ -67,34 +68,27 @@ def execute(spec: RunSpec, store_root: str | os.PathLike[str], resume: bool = Tr
 
 
 def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
-    from videodrive.agents import AGENTS, load_agent, make_agent
+    from videodrive.agents import load_agent, make_agent
     from videodrive.bench.harness import make_env
     from videodrive.bench.provenance import cache_provenance, git_revision, package_versions
 
     name = spec.key.agent
     env = make_env(spec.env_spec, "train", spec.cache_dir, **spec.env_config)
     try:
-        learns = AGENTS[name].learns
-        kwargs = {"preset": spec.preset} if learns else {}
-        agent = make_agent(name, env.unwrapped, seed=spec.key.seed, **kwargs)
+        agent = make_agent(name, env.unwrapped, seed=spec.key.seed, preset=spec.preset)
         run.write_config({
-            "env_spec": spec.env_spec, "env_config": _env_config(env), "agent_config": _agent_config(agent),
-            "episodes": spec.episodes, "profile": spec.profile, "versions": package_versions(),
-            "git": git_revision(), "perception_cache": cache_provenance(env),
+            "env_spec": spec.env_spec, "env_config": env_config(env, spec.env_config),
+            "agent_config": agent_config(agent), "episodes": spec.episodes, "profile": spec.profile,
+            "versions": package_versions(), "git": git_revision(), "perception_cache": cache_provenance(env),
         })
-        if learns:
-            if resume and run.checkpoint.is_file():
-                agent = load_agent(name, run.checkpoint, env.unwrapped)
-                run.truncate_partial(int(getattr(agent, "episodes_done", 0)))
-            else:
-                run.partial_csv.unlink(missing_ok=True)
-                run.checkpoint.unlink(missing_ok=True)
-            agent.learn(total_episodes=spec.episodes, log_path=run.partial_csv, checkpoint_path=run.checkpoint)
-            if "resumable" in inspect.signature(agent.save).parameters:
-                agent.save(run.checkpoint, resumable=False)  # finished: keep what acts, drop a replay memory of ~1 GB
+        if resume and run.checkpoint.is_file():
+            agent = load_agent(name, run.checkpoint, env.unwrapped)
+            run.truncate_partial(agent.episodes_done)
         else:
             run.partial_csv.unlink(missing_ok=True)
-            _play_baseline(env, agent, spec, run)
+            run.checkpoint.unlink(missing_ok=True)
+        agent.learn(total_episodes=spec.episodes, log_path=run.partial_csv, checkpoint_path=run.checkpoint)
+        agent.save(run.checkpoint, resumable=False)  # finished: keep what acts, drop a replay memory of ~1 GB
         run.seal_train_log()
     finally:
         env.close()
@@ -102,46 +96,27 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
         run.write_test(_test_episode(spec, agent))
 
 
-def _play_baseline(env: Any, agent: Any, spec: RunSpec, run: Run) -> None:
-    """The baselines' training-mode episodes, logged like a learner's (they learn nothing)."""
-    from videodrive.agents.learner import episode_seed
-    from videodrive.agents.training_log import EpisodeRecord, TrainingLog
-    from videodrive.bench.harness import play_episode
-
-    steps = 0
-    with TrainingLog(run.partial_csv, progress=False) as log:
-        for k in range(spec.episodes):
-            ep = play_episode(env, agent, seed=episode_seed(spec.key.seed, k))
-            steps += ep.steps
-            log.add(EpisodeRecord(k + 1, ep.reward, ep.steps, ep.termination, log.elapsed(), steps, ep.frames))
-
-
-def _test_episode(spec: RunSpec, agent: Any) -> dict[str, Any]:
+def _test_episode(spec: RunSpec, agent: Agent) -> dict[str, Any]:
     """One deterministic episode: the whole video with the fixed initialisation, or an adapter's fixed-seed episode."""
     from videodrive.bench.harness import make_env
+    from videodrive.envs.episode import play_episode
+    from videodrive.envs.video_env import VideoDriveEnv
 
     env = make_env(spec.env_spec, "test", spec.cache_dir, **spec.env_config)
     try:
-        base = env.unwrapped
-        has_video = hasattr(base, "chunks")
-        obs, info = env.reset(seed=None if has_video else TEST_SEED_OFFSET + spec.key.seed)
-        if hasattr(agent, "rng"):
-            agent.rng = np.random.default_rng(TEST_SEED_OFFSET + spec.key.seed)  # a random agent's test is seeded too
-        start = info.get("frame", 0)
-        frames, rewards, done = [], [], False
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(agent.predict(obs, deterministic=True))
-            frames.append(int(info.get("frame", len(frames) + 1)))
-            rewards.append(round(float(reward), 6))
-            done = terminated or truncated
+        video = env.unwrapped if isinstance(env.unwrapped, VideoDriveEnv) else None
+        agent.rng = np.random.default_rng(TEST_SEED_OFFSET + spec.key.seed)  # a random agent's test is seeded too
+        episode = play_episode(env, lambda obs: agent.predict(obs, deterministic=True), record=True,
+                               seed=None if video is not None else TEST_SEED_OFFSET + spec.key.seed)
+        rewards = [round(r, 6) for r in episode.rewards]
         out = {
-            "reward": float(np.sum(rewards)), "steps": len(rewards),
-            "frames": (info["frame"] - start) if "frame" in info else len(rewards),
-            "termination": info.get("termination"), "step_frames": frames, "step_rewards": rewards,
+            "reward": float(np.sum(rewards)), "steps": episode.steps, "frames": episode.frames,
+            "termination": episode.termination, "step_frames": episode.step_frames, "step_rewards": rewards,
+            "step_actions": [[int(a) for a in action] for action in episode.actions],
         }
-        if has_video:
-            out["unseen_frames"] = unseen_ranges(base.chunks, base.train_chunks, base.test_chunks)
-            out["video_frames"] = int(base.n_frames)
+        if video is not None:
+            out["unseen_frames"] = unseen_ranges(video.chunks, video.train_chunks, video.test_chunks)
+            out["video_frames"] = int(video.n_frames)
         return out
     finally:
         env.close()
@@ -172,16 +147,17 @@ def unseen_ranges(chunks: list[tuple[int, int]], train: list[int], test: list[in
     return out
 
 
-def _env_config(env: Any) -> dict[str, Any]:
-    config = getattr(env.unwrapped, "config", None)
-    return {k: (v if isinstance(v, (int, float, str, bool, type(None), list, dict)) else repr(v)) for k, v in dict(config or {}).items()}
+def env_config(env: gym.Env, given: dict[str, Any]) -> dict[str, Any]:
+    """The env's resolved config as the store records it: VideoDrive-v0's and the built-in adapters' full config
+    (values that are not JSON as their repr), or the keys the run gave for any other registered env."""
+    from videodrive.envs.highway.adapter import LayoutAdapter
+    from videodrive.envs.video_env import VideoDriveEnv
+
+    base = env.unwrapped
+    config = base.config if isinstance(base, (VideoDriveEnv, LayoutAdapter)) else given
+    return {k: (v if isinstance(v, (int, float, str, bool, type(None), list, dict)) else repr(v)) for k, v in config.items()}
 
 
-def _agent_config(agent: Any) -> dict[str, Any] | None:
-    config = getattr(agent, "config", None)
-    if config is None:
-        return None
-    try:
-        return asdict(config)
-    except TypeError:
-        return {"repr": repr(config)}
+def agent_config(agent: Agent) -> dict[str, Any] | None:
+    """The agent's config dataclass as a dict (None for a baseline, which has none)."""
+    return asdict(agent.config) if agent.config is not None else None

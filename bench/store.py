@@ -47,6 +47,10 @@ STATUSES = ("pending", "running", "finished", "failed")
 SEALED_FILES = ("config.json", "train.csv", "test.json")
 
 
+#: The preset of a run whose agent has none (the baselines).
+NO_PRESET = "-"
+
+
 class StoreError(VideoDriveError):
     """A result store that cannot be read: another format version, or damaged files."""
 
@@ -57,7 +61,7 @@ class RunKey:
 
     env: str  # the env spec as the profile names it ("desert", "synthetic:curved-day", "TorcsOval-v0")
     agent: str
-    preset: str  # the learners' preset; "-" for the baselines, which have none
+    preset: str  # the learners' preset; NO_PRESET for the baselines, which have none
     seed: int
 
     @property

@@ -27,36 +27,21 @@ from typing import Any
 
 import numpy as np
 
+from videodrive.agents import AGENTS, IntelligentAgent, RandomAgent, display_name, ma_sa_pairs, paper_learners
 from videodrive.bench import stats
-from videodrive.bench.store import ResultStore, Run, RunKey
+from videodrive.bench.env_specs import env_label
+from videodrive.bench.store import NO_PRESET, ResultStore, Run, RunKey
 
-#: Column order and display names of the agents (paper's learners, baselines, then the SB3 references).
-DISPLAY_NAMES: dict[str, str] = {
-    "pg-ma": "PG-MA",
-    "pg-sa": "PG-SA",
-    "a2c-ma": "A2C-MA",
-    "a2c-sa": "A2C-SA",
-    "dueling-dqn-sa": "DuelingDQN-SA",
-    "random": "Random",
-    "intelligent": "Intelligent",
-    "sb3-ppo": "SB3-PPO",
-    "sb3-a2c": "SB3-A2C",
-    "sb3-dqn": "SB3-DQN",
-}
-LEARNERS = ("pg-ma", "pg-sa", "a2c-ma", "a2c-sa", "dueling-dqn-sa")
+#: Column order and display names of the agents: the registry's order, each class's ``display_name``.
+DISPLAY_NAMES: dict[str, str] = {name: display_name(name) for name in AGENTS}
+#: The paper's learners (their classes say so) and their (MA, SA) pairs.
+LEARNERS = tuple(paper_learners())
+MA_SA_PAIRS = ma_sa_pairs()
+#: The paper's two baselines, which the learners are compared with.
+BASELINES = (RandomAgent.name, IntelligentAgent.name)
 #: A claim's test is significant below this p-value.
 ALPHA = 0.05
 MISSING = "—"
-
-
-def env_label(spec: str) -> str:
-    """The row name of an env spec: a clip's stem, an adapter's name without ``-vN``, ``synthetic:<scenario>``."""
-    if spec.startswith("synthetic:"):
-        return spec
-    if spec.endswith((".mp4", ".avi", ".mov", ".mkv")) or os.sep in spec:
-        return Path(spec).stem
-    head, _, version = spec.rpartition("-v")
-    return head if head and version.isdigit() else spec
 
 
 @dataclass
@@ -111,7 +96,7 @@ class Grid:
 
     def facts(self) -> dict[str, Any]:
         profiles = sorted({r.config.get("profile", {}).get("name", "?") for r in self.runs})
-        presets = sorted({r.key.preset for r in self.runs if r.key.preset != "-"})
+        presets = sorted({r.key.preset for r in self.runs if r.key.preset != NO_PRESET})
         seeds = sorted({r.key.seed for r in self.runs})
         revisions = sorted({str(r.config.get("git")) for r in self.runs})
         return {
@@ -126,7 +111,7 @@ def load_grid(store: ResultStore, window: int | None = None, preset: str | None 
     runs' profile used (50 when none says). A store with several presets needs ``preset``: results of different
     presets are never pooled into one cell."""
     runs = [RunData.read(r) for r in store.runs()]
-    presets = sorted({r.key.preset for r in runs} - {"-"})
+    presets = sorted({r.key.preset for r in runs} - {NO_PRESET})
     if preset is not None and presets:  # (a store of baselines only has no preset to choose)
         if preset not in presets:
             from videodrive.envs.errors import ConfigError
@@ -137,8 +122,8 @@ def load_grid(store: ResultStore, window: int | None = None, preset: str | None 
 
         raise ConfigError(f"the result store {store.root} holds runs of the presets {presets}; report one at a time "
                           "with --preset, since cells of different presets are never pooled")
-    chosen = preset if preset in presets else (presets[0] if presets else "-")
-    runs = [r for r in runs if r.key.preset in ("-", chosen)]
+    chosen = preset if preset in presets else (presets[0] if presets else NO_PRESET)
+    runs = [r for r in runs if r.key.preset in (NO_PRESET, chosen)]
     if window is None:
         windows = {r.config.get("profile", {}).get("window") for r in runs} - {None}
         window = min(windows) if windows else 50
@@ -255,7 +240,8 @@ def figure5(grid: Grid, out: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pairs = [("pg-ma", "tab:blue", "-"), ("pg-sa", "tab:blue", "--"), ("a2c-ma", "tab:red", "-"), ("a2c-sa", "tab:red", "--")]
+    colours = ("tab:blue", "tab:red", "tab:green", "tab:purple")
+    pairs = [(agent, colour, style) for (ma, sa), colour in zip(MA_SA_PAIRS, colours) for agent, style in ((ma, "-"), (sa, "--"))]
     n = max(1, len(grid.envs))
     cols = min(3, n)
     rows = math.ceil(n / cols)
@@ -343,9 +329,8 @@ def claims(grid: Grid) -> list[Verdict]:
     window = grid.window
     final, auc = grid.per_seed_final, grid.per_seed_auc
     out = []
-    ma_sa = [("pg-ma", "pg-sa"), ("a2c-ma", "a2c-sa")]
-    better = _pairwise(grid, ma_sa, final)
-    faster = _pairwise(grid, ma_sa, auc)
+    better = _pairwise(grid, MA_SA_PAIRS, final)
+    faster = _pairwise(grid, MA_SA_PAIRS, auc)
     out.append(Verdict(
         "Multi-agent learns faster and better than single-agent, for PG and for A2C",
         verdict_of(better + faster),
@@ -357,7 +342,7 @@ def claims(grid: Grid) -> list[Verdict]:
         "PG and Dueling DQN beat A2C", verdict_of(beat_a2c),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env, of the mean reward over the last {window} training episodes",
         [_describe(l, c) for l, c in beat_a2c]))
-    beat_base = _pairwise(grid, [(l, b) for l in LEARNERS for b in ("random", "intelligent")], final)
+    beat_base = _pairwise(grid, [(l, b) for l in LEARNERS for b in BASELINES], final)
     out.append(Verdict(
         "The learners beat the random and the intelligent agent", verdict_of(beat_base),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env, of the mean reward over the last {window} training episodes",
@@ -367,7 +352,7 @@ def claims(grid: Grid) -> list[Verdict]:
         vals = [unseen_step_rewards(r.test) for r in grid.finished(env, agent) if r.test]
         return [float(np.mean(v)) for v in vals if v]
 
-    general = _pairwise(grid, [(l, "random") for l in LEARNERS], unseen)
+    general = _pairwise(grid, [(l, RandomAgent.name) for l in LEARNERS], unseen)
     out.append(Verdict(
         "The agents generalise to unseen test chunks", verdict_of(general),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env with chunks, of the mean step reward of the test episode "

@@ -14,7 +14,11 @@ from videodrive.envs.config import DEFAULT_W
 from videodrive.envs.errors import CacheError, ConfigError
 from videodrive.envs.perception import MODEL_FREE_PERCEPTION, PerceptionWarning, build_cache
 
+#: An env spec that names a built-in synthetic clip: ``synthetic:<scenario>``.
 SYNTHETIC_PREFIX = "synthetic:"
+#: File endings of the videos an env spec may name (any container FFmpeg reads plays; these are the ones a
+#: spec is recognised as a video by, before the file exists).
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm")
 
 
 def open_source(

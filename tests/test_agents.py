@@ -6,7 +6,8 @@ import pytest
 
 import videodrive.envs  # noqa: F401
 from videodrive.agents import AGENTS, IntelligentAgent, RandomAgent, make_agent
-from videodrive.bench.harness import SYNTHETIC_ENVS, play_episode
+from videodrive.bench.harness import SYNTHETIC_ENVS
+from videodrive.envs.episode import play_episode
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.errors import ConfigError
 
@@ -44,7 +45,7 @@ def baseline_rewards(session_cache):
         env = gym.make(VIDEO_DRIVE_ID, video=spec, cache_dir=session_cache)
         for name in ("random", "intelligent"):
             agent = make_agent(name, env.unwrapped, seed=0)
-            rewards = [play_episode(env, agent, seed=k).reward for k in range(20)]
+            rewards = [play_episode(env, agent.predict, seed=k).reward for k in range(20)]
             out[(spec, name)] = float(np.mean(rewards))
     return out
 

@@ -17,7 +17,7 @@ import pytest
 from videodrive.bench import cli
 from videodrive.bench.harness import plan
 from videodrive.bench.profiles import PROFILE_KEYS, builtin_profiles, load_profile
-from videodrive.bench.store import STORE_VERSION, ResultStore
+from videodrive.bench.store import NO_PRESET, STORE_VERSION, ResultStore
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.scratch import owner_pid, process_running
 
@@ -218,7 +218,7 @@ def test_a_learner_run_records_its_preset_config_checkpoint_and_test(tmp_path):
     assert runs["pg-ma"].key.preset == "fast" and len(runs["pg-ma"].train_rewards()) == 3
     assert runs["pg-ma"].config()["agent_config"]["lr"] == 1e-3  # the fast preset's
     assert runs["pg-ma"].checkpoint.is_file() and runs["pg-ma"].test()["steps"] >= 1
-    assert runs["intelligent"].key.preset == "-" and not runs["intelligent"].checkpoint.exists()
+    assert runs["intelligent"].key.preset == NO_PRESET and runs["intelligent"].config()["agent_config"] is None
     test = runs["intelligent"].test()
     assert test["video_frames"] > 0 and len(test["step_rewards"]) == test["steps"]
 

@@ -13,7 +13,7 @@ import pytest
 
 import videodrive  # noqa: F401  (registers every env)
 from videodrive.agents import make_agent
-from videodrive.bench.harness import play_episode
+from videodrive.envs.episode import play_episode
 from videodrive.envs import layout
 from videodrive.envs.errors import ActionError, ConfigError, ResetNeeded
 from videodrive.envs.highway import HIGHWAY_META_ID, TORCS_OVAL_ID, geometry
@@ -324,7 +324,7 @@ def test_the_harness_plays_adapters_by_name():
     from videodrive.bench.harness import make_env
 
     env = make_env("HighwayMeta-v0", "train", duration=3)
-    episode = play_episode(env, make_agent("intelligent", env.unwrapped, seed=0), seed=0)
+    episode = play_episode(env, make_agent("intelligent", env.unwrapped, seed=0).predict, seed=0)
     assert episode.steps == episode.frames >= 1 and episode.termination in ("collision", "end_of_episode")
 
 

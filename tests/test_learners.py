@@ -13,21 +13,23 @@ from gymnasium import spaces
 
 import videodrive.envs  # noqa: F401
 from helpers.torch_threads import torch_threads
-from videodrive.agents import AGENTS, load_agent, make_agent
+from videodrive.agents import AGENTS, load_agent, make_agent, paper_learners
+from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout, resolve_device
 from videodrive.agents.network import NetworkConfig, ScalarAttention, Torso, map_shape, min_map_size
 from videodrive.agents.policy import ActorSet
 from videodrive.agents.presets import FAST_NETWORK
 from videodrive.agents.returns import discounted_returns, dueling_q, next_values, td_advantages, td_targets
 from videodrive.envs import VIDEO_DRIVE_ID
+from videodrive.envs.episode import play_episode
 from videodrive.envs.errors import CheckpointError, ConfigError, SpaceError
 from videodrive.envs.wrappers import FlattenAction
 
 #: A small four-block torso for the network tests on 96² maps (96 → 64·2·2 = 256 conv features).
 TINY = NetworkConfig(fc=(32,), out_features=16)
 W = 96  # the learners run the `fast` preset on 96² maps here
-LEARNERS = ("pg-ma", "pg-sa", "a2c-ma", "a2c-sa", "dueling-dqn-sa")
-SB3 = ("sb3-ppo", "sb3-a2c", "sb3-dqn")
+LEARNERS = tuple(paper_learners())
+SB3 = tuple(n for n in AGENTS if AGENTS[n].learns and not AGENTS[n].paper_learner)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -105,7 +107,9 @@ def test_ma_log_prob_is_the_sum_of_its_heads():
     actions = torch.tensor([[0, 3], [5, 16], [2, 8], [1, 0]])
     speed = torch.log_softmax(policy.actors["speed"](maps, scalars), 1).gather(1, actions[:, :1]).squeeze(1)
     angle = torch.log_softmax(policy.actors["angle"](maps, scalars), 1).gather(1, actions[:, 1:]).squeeze(1)
-    torch.testing.assert_close(policy.joint_log_prob(maps, scalars, actions), speed + angle)
+    targets = policy.targets(actions)
+    joint = sum(policy.distribution(name, maps, scalars).log_prob(targets[name]) for name in policy.actors)
+    torch.testing.assert_close(joint, speed + angle)
 
 
 def test_sa_joint_action_is_speed_major():
@@ -114,11 +118,9 @@ def test_sa_joint_action_is_speed_major():
 
 
 def _rollouts(agent, n: int) -> list[Rollout]:
-    out = []
-    for k in range(n):
-        agent.episodes_done = k
-        out.append(agent.play_episode())
-    return out
+    """``n`` training episodes of ``agent`` as its updates see them (episode k reset with the run's k-th seed)."""
+    return [Rollout.from_episode(play_episode(agent.env, agent.act, seed=episode_seed(agent.seed, k), record=True))
+            for k in range(n)]
 
 
 @pytest.mark.parametrize("name", ["pg-ma", "a2c-ma"])
@@ -277,7 +279,8 @@ def test_checkpoint_of_another_agent_or_shape_fails_clearly(env, session_cache, 
 @pytest.mark.parametrize("name", ["random", "intelligent"])
 def test_baselines_share_the_interface(env, name, tmp_path):
     agent = make_agent(name, env, seed=4)
-    assert agent.learn(total_episodes=5) is agent  # baselines do not train
+    assert agent.learn(total_episodes=5) is agent  # baselines play and log, and do not train
+    assert agent.episodes_done == 5 and len(agent.training_records) == 5
     path = agent.save(tmp_path / f"{name}.pt")
     again = load_agent(name, path, env)
     obs, _ = env.reset(seed=0)

@@ -17,7 +17,7 @@ import pytest
 import videodrive.envs  # noqa: F401
 from helpers.torch_threads import torch_threads
 from videodrive.agents import make_agent
-from videodrive.bench.harness import play_episode
+from videodrive.envs.episode import play_episode
 from videodrive.envs import VIDEO_DRIVE_ID
 
 CLIP, W, SEED, PRESET = "synthetic:straight-day", 96, 0, "fast"
@@ -36,7 +36,7 @@ def env(session_cache):
 @pytest.fixture(scope="module")
 def random_mean(env) -> float:
     agent = make_agent("random", env, seed=SEED)
-    return float(np.mean([play_episode(env, agent, seed=k).reward for k in range(100)]))
+    return float(np.mean([play_episode(env, agent.predict, seed=k).reward for k in range(100)]))
 
 
 def last50_after_training(env, name: str, episodes: int) -> float:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 
 from videodrive.agents import AGENTS, make_agent
 from videodrive.bench.harness import make_env
+from videodrive.envs.episode import play_episode
 from videodrive.envs.video_io import VideoWriter
 
 
@@ -26,18 +28,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     env = make_env(args.video, args.mode, args.cache_dir, render_mode="rgb_array")
     agent = make_agent(args.agent, env.unwrapped, seed=args.seed)
-    obs, info = env.reset(seed=args.seed)
-    first = env.render()
-    total, steps = 0.0, 0
-    with VideoWriter(args.output, args.fps, (first.shape[1], first.shape[0])) as out:
-        out.write(first)
-        done = False
-        while not done and (args.max_steps is None or steps < args.max_steps):
-            obs, reward, terminated, truncated, info = env.step(agent.predict(obs))
-            total += float(reward)
-            steps += 1
-            done = terminated or truncated
-            out.write(env.render())
-    env.close()
-    print(f"wrote {args.output}: {steps} steps, frames {info['frame']}, total reward {total:.2f}, end: {info['termination']}")
+    with contextlib.ExitStack() as stack:
+        stack.callback(env.close)
+        writers: list[VideoWriter] = []
+
+        def first_frame(obs, info) -> None:  # the writer's size is the first rendered frame's
+            frame = env.render()
+            writers.append(stack.enter_context(VideoWriter(args.output, args.fps, (frame.shape[1], frame.shape[0]))))
+            writers[0].write(frame)
+
+        episode = play_episode(env, agent.predict, seed=args.seed, on_reset=first_frame,
+                               on_step=lambda step: writers[0].write(env.render()), max_steps=args.max_steps)
+    last = episode.step_frames[-1] if episode.steps else episode.start_frame
+    print(f"wrote {args.output}: {episode.steps} steps, frames {last}, total reward {episode.reward:.2f}, end: {episode.termination}")
     return 0
