@@ -1,0 +1,402 @@
+"""The benchmark as one page a person looks at: ``reports/index.html`` (and ``reports/perception.html``).
+
+:func:`write_html_report` is the last step of :func:`videodrive.bench.tables.write_reports`: from the same
+:class:`~videodrive.bench.tables.Grid` it writes
+
+* ``index.html`` — Tables 1 and 2 (sortable by a header click, the best cell of each row marked), Figure 5 and
+  one learning-curve panel per env with every learner (mean over seeds, band lowest–highest seed) and the
+  random and intelligent agents' means as reference lines, the §7 claims as verdict lines with their evidence
+  folded in ``<details>``, for each video env the test episode of the best learner and of the intelligent
+  agent replayed side by side (:mod:`videodrive.bench.replay`), and the run facts;
+* ``perception.html`` — ``perception.md`` (``videodrive perceive --evaluate``) with its contact sheets;
+* ``media/`` — the curve panels (PNG) and the replayed videos, referenced by relative paths.
+
+The pages are Jinja2 templates (``bench/templates/``) with their style and script inline: nothing is fetched
+from a network or a server, so they open from the file system offline. Everything on them is a function of the
+result store (no time stamps, no absolute paths), and the media are encoded deterministically, so the same
+store gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from videodrive.bench import stats
+from videodrive.bench.store import ResultStore, slug
+from videodrive.bench.tables import DISPLAY_NAMES, MISSING, Grid, RunData, claims, env_label
+
+#: The subfolder of the reports directory that holds the page's media.
+MEDIA = "media"
+#: File-name prefixes of what this module writes into ``media/`` (anything else there is left alone).
+MEDIA_PREFIXES = ("curves-", "replay-")
+#: The agents that are reference lines and the right-hand video, not learners.
+BASELINES = ("random", "intelligent")
+REFERENCE_STYLES = {"random": ("0.45", "--"), "intelligent": ("0.1", ":")}
+
+
+def display(agent: str) -> str:
+    return DISPLAY_NAMES.get(agent, agent)
+
+
+# ---------------------------------------------------------------- tables
+@dataclass
+class Cell:
+    """One table cell: its text lines, the number it sorts by (None: missing) and whether it is its row's best."""
+
+    lines: list[str]
+    value: float | None = None
+    best: bool = False
+
+
+@dataclass
+class TableView:
+    key: str
+    title: str
+    intro: str
+    columns: list[str]
+    rows: list[list[Cell]]
+
+
+def mark_best(row: Sequence[Cell]) -> None:
+    """Mark the cell(s) with the highest value of ``row`` (ties all marked)."""
+    values = [c.value for c in row if c.value is not None]
+    if values:
+        top = max(values)
+        for c in row:
+            c.best = c.value is not None and c.value == top
+
+
+def table_records(path: Path) -> dict[tuple[str, str], dict[str, str]]:
+    """The cells of a table's CSV (``table1.csv``, ``table2.csv``: one record a cell) by (env label, agent name)."""
+    if not path.is_file():
+        return {}
+    with open(path, newline="") as fh:
+        return {(rec["env"], rec["agent"]): rec for rec in csv.DictReader(fh) if rec.get("agent")}
+
+
+def number(record: dict[str, str] | None, key: str) -> float | None:
+    """A record's number (None when the record or its value is missing)."""
+    value = (record or {}).get(key) or ""
+    return float(value) if value else None
+
+
+def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: bool) -> TableView:
+    """A table as its CSV (written just before by :mod:`~videodrive.bench.tables`) has it: the same numbers,
+    with the value each cell sorts by (the mean) and its row's best cell marked."""
+    records = table_records(out / f"{key}.csv")
+    rows = []
+    for env in grid.envs:
+        cells = []
+        for agent in grid.agents:
+            rec = records.get((env_label(env), display(agent)))
+            mean, std, iqm = number(rec, "mean"), number(rec, "std"), number(rec, "iqm")
+            if mean is None or std is None:
+                cells.append(Cell([MISSING]))
+                continue
+            lines = [f"{mean:.2f} ± {std:.2f}"]
+            if iqm is not None:
+                low, high = number(rec, "iqm_ci_low"), number(rec, "iqm_ci_high")
+                lines.append(f"IQM {iqm:.2f}" + (f" [{low:.2f}, {high:.2f}]" if low is not None and high is not None else ""))
+            cells.append(Cell(lines, mean))
+        mark_best(cells)
+        head = [Cell([env_label(env)])]
+        if frames:
+            counts = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
+                             if r.test and "video_frames" in r.test})
+            head.append(Cell(["/".join(map(str, counts)) or "n/a"], float(counts[-1]) if counts else None))
+        rows.append(head + cells)
+    columns = ["env"] + (["frames"] if frames else []) + [display(a) for a in grid.agents]
+    return TableView(key, title, intro, columns, rows)
+
+
+def table_views(grid: Grid, out: Path) -> list[TableView]:
+    """Tables 1 and 2."""
+    return [
+        table_view(grid, out, "table1", "Table 1: training reward over the last episodes",
+                   f"Training reward over the last {grid.window} episodes of every seed pooled: mean ± std, and below "
+                   "it the IQM of the per-seed means with its 95 % bootstrap interval over seeds.", frames=False),
+        table_view(grid, out, "table2", "Table 2: test reward over the whole video",
+                   "Total reward of the test episode over the whole video with the fixed initialisation, mean ± std "
+                   "over seeds; frames: the video's frame count (n/a: a simulator, whose test is one fixed-seed "
+                   "episode).", frames=True),
+    ]
+
+
+# ---------------------------------------------------------------- curves
+@dataclass
+class Panel:
+    env: str
+    image: str  # relative to the reports directory
+
+
+def curve_panels(grid: Grid, out: Path) -> list[Panel]:
+    """One PNG per env: every learner's rolling-mean training reward (mean over seeds, band lowest–highest seed)
+    and the baselines' mean training reward as horizontal reference lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {a: plt.get_cmap("tab10")(k % 10) for k, a in enumerate(a for a in grid.agents if a not in BASELINES)}
+    panels = []
+    for env in grid.envs:
+        fig, ax = plt.subplots(figsize=(5.2, 3.3))
+        for agent, colour in colours.items():
+            curves = [stats.rolling_mean(r.rewards, grid.window) for r in grid.finished(env, agent) if r.rewards]
+            if not curves:
+                continue
+            length = min(len(c) for c in curves)
+            stack = np.stack([c[:length] for c in curves])
+            x = np.arange(1, length + 1)
+            ax.plot(x, stack.mean(0), color=colour, lw=1.3, label=f"{display(agent)} ({len(curves)})")
+            ax.fill_between(x, stack.min(0), stack.max(0), color=colour, alpha=0.12, lw=0)
+        for agent, (colour, style) in REFERENCE_STYLES.items():
+            means = grid.per_seed_auc(env, agent)
+            if means:
+                ax.axhline(float(np.mean(means)), color=colour, ls=style, lw=1.1, label=f"{display(agent)} mean")
+        ax.set_title(env_label(env), fontsize=10)
+        ax.set_xlabel("episode", fontsize=8)
+        ax.set_ylabel(f"reward, rolling mean of {grid.window}", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if ax.lines:
+            ax.legend(fontsize=6, loc="best", ncol=2)
+        else:
+            ax.text(0.5, 0.5, "no finished run", ha="center", va="center", transform=ax.transAxes)
+        fig.tight_layout()
+        name = f"{MEDIA}/curves-{slug(env)}.png"
+        (out / MEDIA).mkdir(parents=True, exist_ok=True)
+        fig.savefig(out / name, dpi=90, metadata={"Software": None})
+        plt.close(fig)
+        panels.append(Panel(env_label(env), name))
+    return panels
+
+
+# ---------------------------------------------------------------- claims
+@dataclass
+class ClaimView:
+    claim: str
+    verdict: str
+    test: str
+    lines: list[str]
+
+
+def claim_views(grid: Grid) -> list[ClaimView]:
+    return [ClaimView(v.claim, v.verdict, v.test, [line.removeprefix("- ") for line in v.lines]) for v in claims(grid)]
+
+
+# ---------------------------------------------------------------- driving
+@dataclass
+class Side:
+    """One of the two videos of a clip: whose episode, and the video or why there is none."""
+
+    title: str
+    video: str | None = None  # relative to the reports directory
+    mime: str = ""
+    caption: str = ""
+    note: str = ""  # what is missing or wrong, shown instead of (or under) the video
+    ok: bool = True  # False: the note is a problem (a missing video, a diverged replay)
+
+
+@dataclass
+class ClipView:
+    env: str
+    sides: list[Side] = field(default_factory=list)
+    note: str = ""
+
+
+def median_run(runs: Sequence[RunData]) -> RunData:
+    """The run whose test reward is the (lower) median of ``runs`` (the lowest seed among equals)."""
+    ranked = sorted(runs, key=lambda r: (float(r.test["reward"]), r.key.seed))
+    return ranked[(len(ranked) - 1) // 2]
+
+
+def is_video_env(grid: Grid, env: str) -> bool:
+    """Whether ``env`` plays a video (its test episodes record the video's frame count)."""
+    return any(r.test and "video_frames" in r.test for a in grid.agents for r in grid.finished(env, a))
+
+
+def best_learner(grid: Grid, env: str) -> str | None:
+    """The learner with the highest mean test reward on ``env`` (None when no learner has a test episode)."""
+    scored = [(float(np.mean([r.test["reward"] for r in tested])), a) for a in grid.agents if a not in BASELINES
+              for tested in [[r for r in grid.finished(env, a) if r.test]] if tested]
+    return max(scored, key=lambda s: (s[0], -grid.agents.index(s[1])))[1] if scored else None
+
+
+def replay_side(run: RunData, title: str, out: Path, cache_dir: str | os.PathLike[str] | None,
+                data: Path | None) -> Side:
+    """Replay ``run``'s test episode into ``media/`` (see :func:`videodrive.bench.replay.replay_test_episode`)."""
+    from videodrive.bench import replay
+    from videodrive.envs.errors import VideoDriveError
+
+    side = Side(f"{title}, seed {run.key.seed}: test reward {float(run.test['reward']):.2f}")
+    spec = run.config.get("env_spec", run.key.env)
+    if "step_actions" not in run.test:
+        side.note, side.ok = "This store has no stored actions: rerun with a newer videodrive.", False
+        return side
+    source = replay.clip_source(spec, data)
+    if source is None:
+        side.note, side.ok = (f"The clip {Path(spec).name} is not on this machine: put it in the data folder's videos/ "
+                              "($VIDEODRIVE_DATA) and run `videodrive report` again."), False
+        return side
+    stem = out / MEDIA / f"replay-{slug(run.key.env)}-{run.key.agent}-seed-{run.key.seed}"
+    try:
+        rep = replay.replay_test_episode(source, run.config.get("env_config", {}), run.test, stem, cache_dir, data=data)
+    except (VideoDriveError, OSError, ValueError) as exc:
+        side.note, side.ok = f"The replay failed: {type(exc).__name__}: {_first_line(exc)}", False
+        return side
+    side.video, side.mime = f"{MEDIA}/{rep.path.name}", rep.mime
+    shown = "every step" if rep.shown == rep.steps else f"the first {rep.shown} of {rep.steps} steps"
+    side.caption = f"{shown} at {rep.fps} steps/s; replayed from the {rep.steps} stored actions"
+    if not rep.matches:
+        side.note, side.ok = f"The replay diverged from the stored episode at {rep.detail}.", False
+    else:
+        side.note = f"Replayed rewards equal the stored ones (total {rep.reward:.2f})."
+    return side
+
+
+def clip_views(grid: Grid, out: Path, cache_dir: str | os.PathLike[str] | None = None) -> list[ClipView]:
+    """For each video env: the median-seed test episode of the best learner and of the intelligent agent."""
+    from videodrive.bench.replay import data_folder
+
+    data = data_folder()
+    views = []
+    for env in grid.envs:
+        if not is_video_env(grid, env):
+            continue
+        view = ClipView(env_label(env))
+        learner = best_learner(grid, env)
+        for agent, what in ((learner, "best learner"), ("intelligent", "intelligent agent")):
+            tested = [r for r in grid.finished(env, agent) if r.test] if agent else []
+            if not tested:
+                view.sides.append(Side(f"{what}: {display(agent) if agent else 'none'}",
+                                       note=f"No finished test episode of the {what} on this env.", ok=False))
+                continue
+            view.sides.append(replay_side(median_run(tested), f"{display(agent)} ({what})", out, cache_dir, data))
+        views.append(view)
+    return views
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or ["no message"])[0]
+
+
+# ---------------------------------------------------------------- facts
+def strip_paths(value: Any) -> Any:
+    """A stored config with every path reduced to its file name (the page names no machine's folders)."""
+    if isinstance(value, dict):
+        return {k: strip_paths(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [strip_paths(v) for v in value]
+    return Path(value).name if isinstance(value, str) and os.sep in value else value
+
+
+def describe_perception(perception: Any) -> str:
+    """One line for a perception config: ``objects yolo (model.onnx), lanes hough, depth ground-plane``."""
+    if not isinstance(perception, dict):
+        return str(perception if perception is not None else "auto")
+    parts = []
+    for part, spec in strip_paths(perception).items():
+        if isinstance(spec, dict):
+            extra = ", ".join(str(v) for k, v in spec.items() if k != "name")
+            parts.append(f"{part} {spec.get('name', '?')}" + (f" ({extra})" if extra else ""))
+        else:
+            parts.append(f"{part} {spec}")
+    return ", ".join(parts)
+
+
+def store_name(store: ResultStore) -> str:
+    """The store as the command named it when that was a relative path, else its folder name."""
+    return store.root.as_posix() if not store.root.is_absolute() else store.root.name
+
+
+def run_facts(grid: Grid, store: ResultStore) -> list[tuple[str, str]]:
+    """(what, value) rows: the store, profile, preset, seeds, episodes, runs, wall time, revisions, package
+    versions and the perception used per env."""
+    f = grid.facts()
+    episodes = sorted({str(r.config.get("episodes", "?")) for r in grid.runs})
+    versions: dict[str, set[str]] = {}
+    for r in grid.runs:
+        for name, version in (r.config.get("versions") or {}).items():
+            versions.setdefault(name, set()).add(str(version))
+    rows = [("result store", store_name(store)), ("profile", ", ".join(f["profiles"])),
+            ("preset", ", ".join(f["presets"]) or MISSING), ("seeds", ", ".join(map(str, f["seeds"]))),
+            ("training episodes per run", ", ".join(episodes)), ("Table 1 window", f"last {f['window']} episodes"),
+            ("runs", f"{f['runs']} ({f['finished']} finished, {f['failed']} failed)"),
+            ("wall time", f"{f['wall_s'] / 3600:.2f} h summed over the runs"),
+            ("code revision", ", ".join(f["revisions"]))]
+    rows += [(f"version of {name}", ", ".join(sorted(v))) for name, v in sorted(versions.items())]
+    for env in grid.envs:
+        perceptions = sorted({describe_perception(r.config.get("env_config", {}).get("perception"))
+                              for r in grid.runs if r.key.env == env and "perception" in r.config.get("env_config", {})})
+        if perceptions:
+            rows.append((f"perception of {env_label(env)}", "; ".join(perceptions)))
+    return rows
+
+
+def failed_runs(grid: Grid) -> list[str]:
+    """Each failed run and the last line of its traceback (the whole one is in its status.json)."""
+    return [f"{r.key}: {((r.error or '').strip().splitlines() or ['no message'])[-1]}" for r in grid.failed()]
+
+
+# ---------------------------------------------------------------- perception page
+#: A markdown link (not an image) to a PNG under perception/: the contact sheets of ``perception.md``.
+SHEET_LINK = re.compile(r"(?<!!)\[([^\]]+)\]\((perception/[^)\s]+\.png)\)")
+
+
+def perception_page_data(out: Path) -> dict[str, Any]:
+    """The perception page: ``perception.md`` as HTML and its contact sheets, or a note that there is none."""
+    import markdown
+    from markupsafe import Markup
+
+    md = out / "perception.md"
+    if not md.is_file():
+        return {"body": None, "sheets": []}
+    text = md.read_text()
+    sheets = [{"title": t, "src": src} for t, src in dict.fromkeys(SHEET_LINK.findall(text)) if (out / src).is_file()]
+    return {"body": Markup(markdown.markdown(text, extensions=["tables"])), "sheets": sheets}
+
+
+# ---------------------------------------------------------------- writing
+def templates():
+    """The Jinja2 environment of ``bench/templates`` (autoescaped: names in the store are text, never markup)."""
+    import jinja2
+
+    return jinja2.Environment(loader=jinja2.PackageLoader("videodrive.bench", "templates"),
+                              autoescape=jinja2.select_autoescape(default=True, default_for_string=True),
+                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
+                              undefined=jinja2.StrictUndefined)
+
+
+def write_html_report(grid: Grid, store: ResultStore, out: str | os.PathLike[str],
+                      cache_dir: str | os.PathLike[str] | None = None) -> list[Path]:
+    """``index.html``, ``perception.html`` and their media from ``grid`` into ``out``; returns the paths written.
+    Media of an earlier report that this one does not write any more are removed."""
+    out = Path(out)
+    (out / MEDIA).mkdir(parents=True, exist_ok=True)
+    before = {p for p in (out / MEDIA).iterdir() if p.name.startswith(MEDIA_PREFIXES)}
+    panels = curve_panels(grid, out)
+    clips = clip_views(grid, out, cache_dir)
+    media = [out / p.image for p in panels] + [out / s.video for c in clips for s in c.sides if s.video]
+    for stale in before - set(media):
+        stale.unlink()
+    env = templates()
+    index = out / "index.html"
+    index.write_text(env.get_template("index.html.j2").render(
+        title="videodrive benchmark", tables=table_views(grid, out),
+        figure5="figure5.png" if (out / "figure5.png").is_file() else None, panels=panels, claims=claim_views(grid),
+        clips=clips, facts=run_facts(grid, store), failed=failed_runs(grid)))
+    perception = out / "perception.html"
+    perception.write_text(env.get_template("perception.html.j2").render(title="videodrive perception",
+                                                                        **perception_page_data(out)))
+    return [index, perception] + media
+
+
+__all__ = ["write_html_report", "table_views", "clip_views", "run_facts", "mark_best"]
