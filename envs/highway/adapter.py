@@ -107,7 +107,7 @@ class LayoutAdapter:
         config = super().default_config()
         config.update(copy.deepcopy(cls.DEFAULT_CONFIG))
         config["observation"] = {"type": LayoutObservation.__name__}
-        config["action"] = {"type": "videodrive MultiDiscrete([3, 3])"}
+        config["action"] = {}  # named by define_spaces from the adapter's action type and its space
         return config
 
     @classmethod
@@ -120,7 +120,8 @@ class LayoutAdapter:
 
     # ------------------------------------------------------------ adapter hooks
     def _action_type(self):
-        """The highway-env action type that executes ``MultiDiscrete([3, 3])`` actions."""
+        """The highway-env action type that executes the adapter's layout actions (its ``space()`` is one of
+        :func:`videodrive.envs.layout.action_space`)."""
         raise NotImplementedError
 
     @property
@@ -143,6 +144,7 @@ class LayoutAdapter:
         if self._spaces is None:  # the same space objects for the env's life (their seeds survive resets)
             self._spaces = (self.observation_type.space(), self.action_type.space())
         self.observation_space, self.action_space = self._spaces
+        self.config["action"] = {"type": type(self.action_type).__name__, "space": str(self.action_space)}
 
     def _reset(self) -> None:
         super()._reset()
@@ -155,6 +157,10 @@ class LayoutAdapter:
         self._distance = 0.0
         self._steps = 0
         self._last_position = np.array(self.vehicle.position, dtype=np.float64)
+
+    def _reward(self, action: np.ndarray) -> float:
+        """highway-env's own reward, charged on :meth:`_native_action` (the ``native`` reward)."""
+        return super()._reward(self._native_action(action))
 
     def _is_terminated(self) -> bool:
         return self._termination() is not None
@@ -198,19 +204,20 @@ class LayoutAdapter:
             raise ResetNeeded("step() called after the episode ended (or before the first reset); call env.reset() first")
         act = self._parse_action(action)
         before = self._state
-        self.time += 1 / self.config["policy_frequency"]
-        self._simulate(act)
-        obs = self.observation_type.observe()
+        # highway-env's public step: simulate, observe (which measures ``_state``), its reward (``_reward``, on
+        # the native action), its time limit. Its termination and info come before this step's bookkeeping
+        # below (rest count, distance, frame), so both are computed again after it.
+        obs, native, _, truncated, _ = super().step(act)
         after = self._state
         self._steps += 1
         self._rest = self._rest + 1 if after.speed < self.config["rest_speed"] else 0
         self._advance()
         reason = self._termination()
         terminated = reason is not None
-        truncated = bool(self._is_truncated())
+        truncated = bool(truncated)
         if truncated and not terminated:
             reason = END_OF_EPISODE
-        rewards = {"paper": self._paper_reward(before, after), "native": float(self._reward(self._native_action(act)))}
+        rewards = {"paper": self._paper_reward(before, after), "native": float(native)}
         self._done = terminated or truncated
         info = self._info(obs, act)
         info.update(M=before.m, termination=reason, rewards=rewards)
