@@ -1,9 +1,14 @@
-"""What a run records about where it came from: package versions, the git revision, the perception cache."""
+"""What a run records about where it came from (package versions, the git revision, the perception cache), and how
+a store's record differs from this code (:func:`version_differences`, :func:`store_notes`)."""
 
 from __future__ import annotations
 
+import json
 import platform
+import re
 import subprocess
+from collections import Counter
+from collections.abc import Iterable, Mapping
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -54,3 +59,78 @@ def cache_provenance(env: Any) -> dict[str, Any] | None:
         "perception": meta.get("perception"),
         "n_frames": meta.get("n_frames"),
     }
+
+
+# --------------------------------------------------------------- the store against this code
+def version_differences(config: Mapping[str, Any]) -> list[str]:
+    """How one run's recorded provenance (its ``config.json``) differs from what this code would make: the
+    perception backends' versions and default options, the perception cache's schema, the videodrive version,
+    and the installed packages. [] when everything matches (or the run recorded none of it)."""
+    out = _perception_differences(config.get("perception_cache"), config.get("env_config", {}).get("perception"))
+    recorded = config.get("versions") or {}
+    installed = package_versions()
+    if "videodrive" in recorded and recorded["videodrive"] != installed["videodrive"]:
+        out.append(f"made by videodrive {recorded['videodrive']}, this is videodrive {installed['videodrive']}")
+    packages = [f"{name} {recorded[name]} (installed: {installed.get(name)})" for name in sorted(recorded)
+                if name != "videodrive" and recorded[name] != installed.get(name, recorded[name])]
+    if packages:
+        out.append("made with " + ", ".join(packages) + ": its numbers may then agree only statistically")
+    return out
+
+
+def store_notes(configs: Iterable[Mapping[str, Any]]) -> list[str]:
+    """:func:`version_differences` over the runs of a store, each difference once with the number of its runs."""
+    configs = list(configs)
+    counts = Counter(note for config in configs for note in dict.fromkeys(version_differences(config)))
+    return [f"{note} ({n} of {len(configs)} runs)" for note, n in counts.items()]
+
+
+def _perception_differences(recorded: Mapping[str, Any] | None, spec: Any) -> list[str]:
+    """The differences between a recorded perception cache (:func:`cache_provenance`) and this code's backends."""
+    if not recorded or not isinstance(recorded.get("perception"), Mapping):
+        return []
+    import videodrive.envs.perception  # noqa: F401  (registers the built-in backends)
+    from videodrive.envs.cache import SCHEMA_VERSION
+    from videodrive.envs.errors import ConfigError
+    from videodrive.envs.perception.base import KINDS, split_spec
+
+    out = []
+    schema = re.search(r"-s(\d+)$", str(recorded.get("cache", "")))
+    if schema and int(schema.group(1)) != SCHEMA_VERSION:
+        out.append(f"made from perception caches of schema {schema.group(1)}, this code writes schema {SCHEMA_VERSION}")
+    spec = spec if isinstance(spec, Mapping) else {}
+    for kind in KINDS:
+        entry = recorded["perception"].get(kind, "none")
+        name = entry if isinstance(entry, str) else entry.get("name")
+        try:
+            cls, options = split_spec(kind, entry)
+        except ConfigError:
+            out.append(f"made with perception {kind} `{name}`, a backend this code does not have")
+            continue
+        made, now = options.get("version", 0), cls.version
+        if made != now:
+            out.append(f"made with perception {kind} `{name}` version {made}, this code perceives with version {now}")
+        given = _backend_options(kind, spec.get(kind, "none"), name)
+        derived = {"version", *cls.model_options, *(f"{k}_sha256" for k in cls.model_options)}
+        for option in sorted((set(cls.defaults) | set(options)) - derived):
+            was, default = _plain(options.get(option, "(none)")), _plain(given.get(option, cls.defaults.get(option, "(none)")))
+            if was != default:
+                out.append(f"made with perception {kind} `{name}` option {option} = {was}, this code's is {default}")
+    return out
+
+
+def _backend_options(kind: str, spec: Any, name: str | None) -> dict[str, Any]:
+    """The options a run's perception spec gave its ``kind`` backend ({} for another backend or a bare name)."""
+    from videodrive.envs.errors import ConfigError
+    from videodrive.envs.perception.base import split_spec
+
+    try:
+        cls, options = split_spec(kind, spec)
+    except ConfigError:  # a spec this code cannot parse gives no options; the version check names the backend
+        return {}
+    return options if cls.name == name else {}
+
+
+def _plain(value: Any) -> Any:
+    """A value as JSON has it (tuples as lists), so that recorded and current values compare."""
+    return json.loads(json.dumps(value, default=str))

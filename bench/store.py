@@ -161,22 +161,23 @@ class Run:
         return {name: {"bytes": (self.path / name).stat().st_size, "sha256": file_sha256(self.path / name)}
                 for name in SEALED_FILES if (self.path / name).is_file()}
 
-    def seal_problems(self) -> list[str] | None:
-        """How the run's files differ from its seal: one line per truncated, edited or missing file ([] when every
-        sealed file is intact); None for a run without a seal (unfinished, or finished before sealing existed)."""
+    def seal_problems(self) -> dict[str, str] | None:
+        """How the run's files differ from its seal: file name → what is wrong, for each truncated, edited or
+        missing file ({} when every sealed file is intact); None for a run without a seal (unfinished, or
+        finished before sealing existed)."""
         status = self.status()
         seals = status.get("files") if status["status"] == "finished" else None
         if seals is None:
             return None
-        problems = []
+        problems = {}
         for name, seal in sorted(seals.items()):
             f = self.path / name
             if not f.is_file():
-                problems.append(f"{name} is missing (sealed with {seal['bytes']} bytes)")
+                problems[name] = f"{name} is missing (sealed with {seal['bytes']} bytes)"
             elif (size := f.stat().st_size) != seal["bytes"]:
-                problems.append(f"{name} has {size} bytes, sealed with {seal['bytes']} (truncated or rewritten)")
+                problems[name] = f"{name} has {size} bytes, sealed with {seal['bytes']} (truncated or rewritten)"
             elif file_sha256(f) != seal["sha256"]:
-                problems.append(f"{name} was edited (its {size} bytes no longer have the sealed SHA-256)")
+                problems[name] = f"{name} was edited (its {size} bytes no longer have the sealed SHA-256)"
         return problems
 
     # ----------------------------------------------------------------- files
@@ -267,7 +268,7 @@ class ResultStore:
         for key in sorted(keys):
             yield self.run(key)
 
-    def damaged(self) -> list[tuple[Run, list[str]]]:
+    def damaged(self) -> list[tuple[Run, dict[str, str]]]:
         """Every sealed run whose files no longer match its seal, with what is wrong (:meth:`Run.seal_problems`)."""
         return [(run, problems) for run in self.runs() if (problems := run.seal_problems())]
 

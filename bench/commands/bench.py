@@ -5,7 +5,8 @@
     videodrive bench [--profile smoke|default|paper|FILE.toml] [--envs ...] [--agents ...] [--seeds N]
                      [--episodes N] [--preset P] [--executor local|ray] [--workers N] [--resume]
                      [--results DIR] [--reports DIR] [--data DIR] [--cache-dir DIR]
-    videodrive report [--results DIR] [--reports DIR]
+    videodrive report [--results DIR] [--reports DIR] [--preset P] [--strict]
+    videodrive report --compare STORE_A STORE_B [--output FILE] [--preset P]
 
 Every name (profile, profile key, env, agent, preset, executor) is checked before anything runs.
 """
@@ -13,12 +14,17 @@ Every name (profile, profile key, env, agent, preset, executor) is checked befor
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from videodrive.agents import AGENTS
 from videodrive.agents.presets import PRESETS
 from videodrive.bench.executors import EXECUTORS
 from videodrive.bench.profiles import builtin_profiles, load_profile
+
+if TYPE_CHECKING:
+    from videodrive.bench.store import ResultStore, Run
 
 DEFAULT_RESULTS = Path("results")
 DEFAULT_REPORTS = Path("reports")
@@ -50,6 +56,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--results", type=Path, default=DEFAULT_RESULTS, help="the result store to read (default: results/)")
     r.add_argument("--reports", type=Path, default=DEFAULT_REPORTS, help="where the tables go (default: reports/)")
     r.add_argument("--preset", default=None, help="the learners' preset to report, when the store holds several")
+    r.add_argument("--strict", action="store_true",
+                   help="refuse a store with runs whose files no longer match their seal (default: warn, and count "
+                        "those runs as failed)")
+    r.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("STORE_A", "STORE_B"),
+                   help="instead of the tables: whether two result stores agree cell by cell within their intervals, "
+                        "which runs differ in config and which are bitwise identical (markdown on stdout; exit "
+                        "status 1 when a cell differs)")
+    r.add_argument("--output", type=Path, default=None, help="with --compare: also write the comparison to this file")
     r.set_defaults(func=report)
 
 
@@ -73,14 +87,56 @@ def run(args: argparse.Namespace) -> int:
     print(f"ran {result.ran} run(s) in {result.seconds:.1f} s ({result.skipped} finished before); "
           f"{len(result.failed)} failed{': ' + ', '.join(map(str, result.failed)) if result.failed else ''}; "
           f"results in {args.results}", flush=True)
-    args.preset = profile.preset  # the report of this grid: its learners' preset
-    return report(args)
+    return write(args.results, args.reports, profile.preset)  # the report of this grid: its learners' preset
 
 
 def report(args: argparse.Namespace) -> int:
-    from videodrive.bench.store import ResultStore
+    if args.compare is not None:
+        return compare(*args.compare, args.output, args.preset)
+    return write(args.results, args.reports, args.preset, args.strict)
+
+
+def write(results: Path, reports: Path, preset: str | None, strict: bool = False) -> int:
+    """Write the report of the store at ``results`` into ``reports``, after saying which runs are damaged (with
+    ``strict``: refusing them) and how the store's record differs from this code."""
+    from videodrive.bench.provenance import store_notes
+    from videodrive.bench.store import ResultStore, StoreError
     from videodrive.bench.tables import write_reports
 
-    for path in write_reports(ResultStore(args.results), args.reports, preset=args.preset):
+    store = ResultStore(results)
+    damaged = check_seals(store)
+    if damaged and strict:
+        raise StoreError(f"{len(damaged)} run(s) of {results} no longer match their seal (see the warnings above); "
+                         "delete their directories and rerun them with `videodrive bench --resume`, or report "
+                         "without --strict to count them as failed")
+    for path in write_reports(store, reports, preset=preset):
         print(f"wrote {path}")
+    damaged_keys = {run.key for run, _ in damaged}
+    for note in store_notes(run.config() for run in store.runs() if run.key not in damaged_keys):
+        print(f"note: {note}; see {Path(reports) / 'bench.md'}")
     return 0
+
+
+def check_seals(store: ResultStore) -> list[tuple[Run, dict[str, str]]]:
+    """Warn (on stderr) of every run of ``store`` whose files no longer match its seal; returns them."""
+    damaged = store.damaged()
+    for run, problems in damaged:
+        print(f"warning: {run.key}: {'; '.join(problems.values())} since it finished: not counted in any cell "
+              f"(delete {run.path} and rerun it with `videodrive bench --resume`)", file=sys.stderr)
+    return damaged
+
+
+def compare(a: Path, b: Path, output: Path | None, preset: str | None) -> int:
+    """Print (and with ``output`` write) the comparison of the stores ``a`` and ``b``; 1 when they disagree."""
+    from videodrive.bench.compare import compare_stores, markdown
+    from videodrive.bench.store import ResultStore
+
+    for root in (a, b):
+        check_seals(ResultStore(root))
+    comparison = compare_stores(a, b, preset)
+    text = markdown(comparison)
+    print(text, end="")
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text)
+    return 0 if comparison.agrees else 1
