@@ -55,12 +55,22 @@ class RunData:
     config: dict[str, Any]
     seconds: float
     error: str | None = None
+    sealed: bool = False  # finished with a seal (runs finished before sealing existed have none)
+    corrupt: dict[str, str] = field(default_factory=dict)  # sealed file → how it no longer matches (Run.seal_problems)
 
     @classmethod
     def read(cls, run: Run) -> RunData:
+        """The run as the report counts it. A run whose files no longer match its seal is read as failed, with
+        what is wrong as its error, and none of its damaged files is read (no cell counts it)."""
         st = run.status()
+        problems = run.seal_problems()
+        if problems:
+            error = (f"corrupt since it finished ({'; '.join(problems.values())}): delete its directory and rerun it "
+                     "with --resume")
+            config = {} if "config.json" in problems else run.config()
+            return cls(run.key, "failed", [], None, config, float(st.get("seconds", 0.0)), error, True, problems)
         return cls(run.key, st["status"], run.train_rewards(), run.test(), run.config(), float(st.get("seconds", 0.0)),
-                   st.get("error"))
+                   st.get("error"), problems is not None)
 
 
 @dataclass
@@ -169,9 +179,17 @@ def write_table(out: Path, name: str, title: str, intro: str, columns: list[str]
         writer.writeheader()
         writer.writerows(records)
     tex = out / f"{name}.tex"
+    # Every LaTeX special character escaped (in one pass, so an inserted backslash is not escaped again), then the
+    # markup this module writes itself: <br> a space, ± in math mode, — an en dash pair.
+    latex = {"&": r"\&", "#": r"\#", "$": r"\$", "_": r"\_", "%": r"\%", "{": r"\{", "}": r"\}",
+             "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "\\": r"\textbackslash{}",
+             "<": r"\textless{}", ">": r"\textgreater{}"}
+
     def esc(text: str) -> str:
-        return (text.replace("<br>", " ").replace("_", r"\_").replace("%", r"\%").replace("±", r"$\pm$")
-                .replace("—", "--"))
+        import re
+
+        text = re.sub(r"[&#$_%{}~^\\<>]", lambda m: latex[m.group()], text.replace("<br>", " "))
+        return text.replace("±", r"$\pm$").replace("—", "--")
 
     body = [r"\begin{tabular}{l" + "c" * (len(columns) - 1) + "}", r"\hline", " & ".join(esc(c) for c in columns) + r" \\",
             r"\hline"] + [" & ".join(esc(c) for c in r) + r" \\" for r in rows] + [r"\hline", r"\end{tabular}"]
@@ -385,6 +403,9 @@ def write_reports(store: ResultStore, out: str | os.PathLike[str], window: int |
         raise VideoDriveError(f"no runs in the result store {store.root}; run `videodrive bench` first")
     paths = table1(grid, out) + table2(grid, out) + [figure5(grid, out), write_claims(grid, out)]
     paths.append(write_summary(grid, store, out))
+    from videodrive.bench.html_report import write_html_report  # (it imports this module)
+
+    paths += write_html_report(grid, store, out)
     return paths
 
 
@@ -398,6 +419,7 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
              f"Table 1 averages the last {f['window']} training episodes.", "",
              f"Run time: {f['wall_s'] / 3600:.2f} h summed over the runs (each run's own wall time; with several "
              f"workers the grid took less). Code revision(s): {', '.join(f['revisions'])}.", ""]
+    lines += _provenance_lines(grid)
     for name, prof in sorted(profiles.items(), key=lambda kv: str(kv[0])):
         lines += [f"Profile *{name}*: envs {prof.get('envs')}, agents {prof.get('agents')}, {prof.get('episodes')} "
                   f"episodes, {prof.get('seeds')} seeds (`bench/profiles/{name}.toml` for a built-in one).", ""]
@@ -410,6 +432,31 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
     path = out / "bench.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _provenance_lines(grid: Grid) -> list[str]:
+    """bench.md's paragraphs on whether the store is what this code makes: damaged and unsealed runs, and how the
+    runs' recorded perception and versions differ from this code's (:func:`~videodrive.bench.provenance.store_notes`)."""
+    from videodrive.bench.provenance import store_notes
+
+    lines = []
+    corrupt = [r for r in grid.runs if r.corrupt]
+    if corrupt:
+        lines += ["**Runs whose files no longer match their seal** (counted as failed, in no cell; delete each one's "
+                  "directory and rerun it with `videodrive bench --resume`):", ""]
+        lines += [f"- {r.key}: {'; '.join(r.corrupt.values())}" for r in corrupt] + [""]
+    unsealed = sum(r.status == "finished" and not r.sealed for r in grid.runs)
+    if unsealed:
+        lines += [f"{unsealed} finished run(s) carry no seal (finished before videodrive sealed its runs' files): "
+                  "their files are read unchecked.", ""]
+    notes = store_notes(r.config for r in grid.runs if r.config)
+    if notes:
+        lines += ["**Not what this code makes:** the runs' `config.json` records differ from this code's:", ""]
+        lines += [f"- {note}" for note in notes] + [""]
+    else:
+        lines += ["The runs' recorded perception backends (versions and options), perception cache schema, videodrive "
+                  "and package versions are this code's.", ""]
+    return lines
 
 
 __all__ = ["DISPLAY_NAMES", "Grid", "env_label", "load_grid", "write_reports", "claims", "verdict_of"]
