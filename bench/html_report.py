@@ -137,6 +137,27 @@ class Panel:
     image: str  # relative to the reports directory
 
 
+@dataclass(frozen=True)
+class SeedBand:
+    """Rolling-mean learning curves of several seeds, cut to the shortest: their mean and lowest–highest band."""
+
+    episodes: np.ndarray  # 1 … length
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    seeds: int
+
+
+def seed_band(rewards: Sequence[Sequence[float]], window: int) -> SeedBand | None:
+    """The :class:`SeedBand` of each seed's training rewards (rolling mean over ``window``); None for no seed."""
+    curves = [stats.rolling_mean(r, window) for r in rewards]
+    if not curves:
+        return None
+    length = min(len(c) for c in curves)
+    stack = np.stack([c[:length] for c in curves])
+    return SeedBand(np.arange(1, length + 1), stack.mean(0), stack.min(0), stack.max(0), len(curves))
+
+
 def curve_panels(grid: Grid, out: Path) -> list[Panel]:
     """One PNG per env: every learner's rolling-mean training reward (mean over seeds, band lowest–highest seed)
     and the baselines' mean training reward as horizontal reference lines."""
@@ -150,14 +171,11 @@ def curve_panels(grid: Grid, out: Path) -> list[Panel]:
     for env in grid.envs:
         fig, ax = plt.subplots(figsize=(5.2, 3.3))
         for agent, colour in colours.items():
-            curves = [stats.rolling_mean(r.rewards, grid.window) for r in grid.finished(env, agent) if r.rewards]
-            if not curves:
+            band = seed_band([r.rewards for r in grid.finished(env, agent) if r.rewards], grid.window)
+            if band is None:
                 continue
-            length = min(len(c) for c in curves)
-            stack = np.stack([c[:length] for c in curves])
-            x = np.arange(1, length + 1)
-            ax.plot(x, stack.mean(0), color=colour, lw=1.3, label=f"{display(agent)} ({len(curves)})")
-            ax.fill_between(x, stack.min(0), stack.max(0), color=colour, alpha=0.12, lw=0)
+            ax.plot(band.episodes, band.mean, color=colour, lw=1.3, label=f"{display(agent)} ({band.seeds})")
+            ax.fill_between(band.episodes, band.low, band.high, color=colour, alpha=0.12, lw=0)
         for agent, (colour, style) in REFERENCE_STYLES.items():
             means = grid.per_seed_auc(env, agent)
             if means:

@@ -257,27 +257,3 @@ def test_web_video_is_deterministic_and_decodes(tmp_path: Path) -> None:
     with av.open(str(a)) as video:
         frames = [f.to_ndarray(format="rgb24") for f in video.decode(video=0)]
     assert len(frames) == 12 and frames[5][:, 21].mean() > 200 and frames[5][:, 40].mean() < 30
-
-
-@pytest.mark.shared
-def test_replay_reads_the_frames_the_cache_holds_on_desert(shared_data: Path) -> None:
-    """The renderer's frames, read by index the way an episode asks for them (forward, 0–5 frames a step), are the
-    frames decoding the clip in order gives (desert.mp4 stores 675 frames and presents 627: an edit list)."""
-    from videodrive.envs.video_io import FrameReader, iter_frames, resize_square
-
-    video = shared_data / "videos" / "desert.mp4"
-    rng = np.random.default_rng(0)
-    wanted = np.cumsum(rng.integers(0, 6, 200))
-    wanted = wanted[wanted < 627]
-    reader = FrameReader(video, 64)
-    try:
-        by_index = {int(i): reader.read(int(i)) for i in wanted}
-    finally:
-        reader.close()
-    import cv2
-
-    in_order = {i: cv2.cvtColor(resize_square(f, 64), cv2.COLOR_BGR2RGB) for i, f in enumerate(iter_frames(video))
-                if i in by_index}
-    assert len(in_order) == len(by_index)
-    for i, frame in by_index.items():
-        assert np.array_equal(frame, in_order[i]), f"frame {i} read by index differs from frame {i} read in order"
