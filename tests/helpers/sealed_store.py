@@ -50,11 +50,11 @@ def add_run(store: ResultStore, env: str, agent: str, seed: int, values: list[fl
     return run
 
 
-def make_store(root: Path) -> ResultStore:
-    """Every env × agent × seed of this module, sealed."""
+def make_store(root: Path, envs: tuple[str, ...] = ENVS) -> ResultStore:
+    """Every env (of ``envs``) × agent × seed of this module, sealed."""
     store = ResultStore(root)
     store.create()
-    for env in ENVS:
+    for env in envs:
         for agent in AGENTS:
             for seed in SEEDS:
                 add_run(store, env, agent, seed)
