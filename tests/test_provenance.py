@@ -1,0 +1,90 @@
+"""A store says whether this code made it: its runs' recorded perception backends (versions, options), perception
+cache schema and package versions against the code's (provenance.version_differences), noted in bench.md only."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import pytest
+from helpers.sealed_store import add_run, make_store
+
+from videodrive.bench.provenance import package_versions, store_notes, version_differences
+from videodrive.bench.store import ResultStore
+from videodrive.bench.tables import header, load_grid, write_claims, write_summary
+from videodrive.envs.cache import SCHEMA_VERSION
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, canonical_perception
+from videodrive.envs.perception.base import LANE_BACKENDS
+
+REPO = Path(__file__).resolve().parents[1]
+HOUGH = LANE_BACKENDS["hough"]
+
+
+def record(**perception_changes: Any) -> dict[str, Any]:
+    """The config.json fields of a run made by this code on a video perceived with MODEL_FREE_PERCEPTION."""
+    perception = canonical_perception(MODEL_FREE_PERCEPTION)
+    for kind, entry in perception_changes.items():
+        perception[kind] = entry
+    return {"env_config": {"perception": dict(MODEL_FREE_PERCEPTION)}, "versions": dict(package_versions()),
+            "perception_cache": {"cache": f"clip-0123456789ab-0123456789-s{SCHEMA_VERSION}", "perception": perception}}
+
+
+def hough(**options: Any) -> dict[str, Any]:
+    entry = copy.deepcopy(canonical_perception(MODEL_FREE_PERCEPTION)["lanes"])
+    entry.update(options)
+    return {k: v for k, v in entry.items() if v is not None}
+
+
+def test_a_record_of_this_code_has_no_difference():
+    assert version_differences(record()) == []
+    assert version_differences({"versions": dict(package_versions())}) == []  # no perception (an adapter's run)
+
+
+@pytest.mark.parametrize("config, note", [
+    (lambda: record(lanes=hough(version=HOUGH.version - 1)),
+     f"made with perception lanes `hough` version {HOUGH.version - 1}, this code perceives with version {HOUGH.version}"),
+    (lambda: record(lanes=hough(max_gap=HOUGH.defaults["max_gap"] + 1)),
+     f"made with perception lanes `hough` option max_gap = {HOUGH.defaults['max_gap'] + 1}, this code's is "
+     f"{HOUGH.defaults['max_gap']}"),
+    (lambda: record(lanes=hough(max_gap=None)),  # an option this code has and the record lacks
+     f"made with perception lanes `hough` option max_gap = (none), this code's is {HOUGH.defaults['max_gap']}"),
+    (lambda: record(lanes={"name": "gone-lanes"}), "made with perception lanes `gone-lanes`, a backend this code does not have"),
+    (lambda: {**record(), "perception_cache": {**record()["perception_cache"], "cache": "clip-0123-4567-s0"}},
+     f"made from perception caches of schema 0, this code writes schema {SCHEMA_VERSION}"),
+    (lambda: {**record(), "versions": {**package_versions(), "torch": "0.0-elsewhere"}},
+     f"made with torch 0.0-elsewhere (installed: {package_versions()['torch']}): its numbers may then agree only "
+     "statistically"),
+])
+def test_each_difference_is_one_note(config, note):
+    assert version_differences(config()) == [note]
+
+
+def test_store_notes_count_the_runs_of_each_difference():
+    old = record(lanes=hough(version=HOUGH.version - 1))
+    notes = store_notes([old, record(), old])
+    assert notes == [f"made with perception lanes `hough` version {HOUGH.version - 1}, this code perceives with "
+                     f"version {HOUGH.version} (2 of 3 runs)"]
+
+
+def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
+    stores = []
+    for name, lanes in (("now", hough()), ("old", hough(version=HOUGH.version - 1))):
+        store = make_store(tmp_path / name, envs=("TorcsOval-v0",))
+        add_run(store, "TorcsOval-v0", "pg-ma", 0, config=record(lanes=lanes))
+        stores.append(store)
+    grids = [load_grid(s) for s in stores]
+    summaries = [write_summary(g, s, tmp_path / f"r-{s.root.name}").read_text() for g, s in zip(grids, stores)]
+    assert "are this code's" in summaries[0] and "Not what this code makes" not in summaries[0]
+    assert (f"- made with perception lanes `hough` version {HOUGH.version - 1}, this code perceives with version "
+            f"{HOUGH.version} (1 of 6 runs)") in summaries[1]
+    assert header(grids[0], "x") == header(grids[1], "x")
+    claims = [write_claims(g, tmp_path / f"c-{i}").read_text() for i, g in enumerate(grids)]
+    assert claims[0] == claims[1]
+
+
+@pytest.mark.xfail(strict=True, reason="results/default was made with perception objects `yolo` version 2 (and "
+                   "lanes `hough` version 4); rerun `make bench BENCH_RESULTS=results/default`, then drop this mark")
+def test_the_committed_store_was_made_by_this_code():
+    store = ResultStore(REPO / "results" / "default")
+    assert store_notes(run.config() for run in store.runs()) == []
