@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from videodrive.bench import stats
-from videodrive.bench.tables import DISPLAY_NAMES, Grid, RunData, env_label
+from videodrive.bench.env_specs import env_label
+from videodrive.bench.tables import DISPLAY_NAMES, Grid, RunData
 
 #: config.json fields (dotted, fnmatch patterns) that differ between checkouts and machines without changing what a
 #: run computes: the git revision, the package versions (listed, since they can move floats), the paths of the
