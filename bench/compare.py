@@ -180,12 +180,13 @@ def compare_grids(a: Grid, b: Grid, names: tuple[str, str] = ("A", "B")) -> Comp
     for table, per_seed, statistic, same in tables:
         for env in envs:
             for agent in agents:
-                ea, eb = Estimate.of(per_seed(a, env, agent), statistic), Estimate.of(per_seed(b, env, agent), statistic)
-                if ea is None and eb is None:
-                    continue
                 seeds_a = [r.key.seed for r in a.finished(env, agent)]
                 identical = (seeds_a == [r.key.seed for r in b.finished(env, agent)]
                              and all(getattr(pair_of[(env, agent, s)], same) for s in seeds_a))
+                ea = Estimate.of(per_seed(a, env, agent), statistic)
+                eb = ea if identical else Estimate.of(per_seed(b, env, agent), statistic)  # the same data: one bootstrap
+                if ea is None and eb is None:
+                    continue
                 cells.append(CellComparison(table, env, agent, ea, eb, agreement(ea, eb, identical)))
     return Comparison(names, (a, b), cells, pairs, only)
 
