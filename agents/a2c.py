@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from videodrive.agents.learner import Rollout, minibatches, stack_rollouts
+from videodrive.agents.learner import Rollout, minibatches
 from videodrive.agents.pg import PGConfig, PolicyGradient
 from videodrive.agents.policy import Critic
 from videodrive.agents.returns import next_values, td_advantages, td_targets
@@ -47,16 +47,17 @@ class ActorCritic(PolicyGradient):
         return {**super().modules(), "critic": self.critic}
 
     def update(self, rollouts: list[Rollout], actors: tuple[str, ...] | None = None) -> None:
-        data = stack_rollouts(rollouts, self.device)
+        data = self.stack(rollouts)
         n = len(data["rewards"])
         # V(s_t) for every step and V of each episode's last next state, in one pass; when they fit in
         # one minibatch that pass also carries the critic's gradient (no second forward).
-        last_maps = torch.as_tensor(np.stack([r.last_map for r in rollouts]), device=self.device)
-        last_scalars = torch.as_tensor(np.stack([r.last_scalars for r in rollouts]), device=self.device)
+        last_maps, last_scalars = self.tensors({"map": np.stack([r.last_map for r in rollouts]),
+                                                "scalars": np.stack([r.last_scalars for r in rollouts])})
         all_maps, all_scalars = torch.cat([data["maps"], last_maps]), torch.cat([data["scalars"], last_scalars])
         single_pass = len(all_maps) <= self.config.minibatch
         with torch.set_grad_enabled(single_pass):
-            v_all = torch.cat([self.critic(all_maps[mb], all_scalars[mb]) for mb in minibatches(len(all_maps), self.config.minibatch)])
+            v_all = torch.cat([self.run(self.critic, all_maps[mb], all_scalars[mb])
+                               for mb in minibatches(len(all_maps), self.config.minibatch)])
         values, v_last = v_all[:n].detach(), v_all[n:].detach()
         lengths = [len(r.rewards) for r in rollouts]
         v_next = next_values(values, v_last, lengths)
@@ -77,7 +78,7 @@ class ActorCritic(PolicyGradient):
             (self.config.value_coef * ((v_all[:n] - targets) ** 2).sum() / n).backward()
         else:
             for mb in minibatches(n, self.config.minibatch):
-                loss = ((self.critic(data["maps"][mb], data["scalars"][mb]) - targets[mb]) ** 2).sum() / n
+                loss = ((self.run(self.critic, data["maps"][mb], data["scalars"][mb]) - targets[mb]) ** 2).sum() / n
                 (self.config.value_coef * loss).backward()
         opt.step()
 

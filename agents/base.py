@@ -23,6 +23,7 @@ Adding an agent is one class here-on and one line in the registry (``videodrive.
 
 from __future__ import annotations
 
+import copy
 import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -35,7 +36,7 @@ import numpy as np
 from gymnasium import spaces
 
 from videodrive.agents.network_config import NetworkConfig
-from videodrive.envs.episode import Episode, Step, play_episode
+from videodrive.envs.episode import Episode, Step, play_episodes
 from videodrive.envs.errors import ConfigError, SpaceError
 
 if TYPE_CHECKING:
@@ -142,6 +143,7 @@ class Agent(ABC):
         self.steps_done = 0
         self.updates_done = 0
         self.training_records: list[Any] = []
+        self._env_copies: list[gym.Env] = []  # see training_envs
 
     @abstractmethod
     def predict(self, obs: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
@@ -163,6 +165,20 @@ class Agent(ABC):
 
     def flush(self) -> None:
         """Called when ``learn`` stops: update on a partial batch, if any."""
+
+    def act_batch(self, observations: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
+        """:meth:`act` for the observations of the episodes playing side by side (a network acts for all at once)."""
+        return [self.act(obs) for obs in observations]
+
+    def round_size(self, budget: Budget) -> int:
+        """How many training episodes to play side by side next (1: one at a time)."""
+        return 1
+
+    def training_envs(self, n: int) -> list[gym.Env]:
+        """``n`` envs to play training episodes on side by side: the agent's env and copies of it (made once)."""
+        while len(self._env_copies) < n - 1:
+            self._env_copies.append(copy.deepcopy(self.env))
+        return [self.env, *self._env_copies[: n - 1]]
 
     #: Whether the training episodes keep their observations and actions (what an on-policy update needs).
     records_episodes: ClassVar[bool] = False
@@ -211,25 +227,31 @@ class Agent(ABC):
 
     def train(self, budget: Budget, log: TrainingLog, callback: Callback | None,
               checkpoint_path: str | os.PathLike[str] | None, checkpoint_every: int) -> None:
-        """The training loop behind :meth:`learn`: episodes through the one episode player, each handed to the
-        hooks, logged, and checkpointed after an update every ``checkpoint_every`` episodes."""
+        """The training loop behind :meth:`learn`: rounds of :meth:`round_size` episodes played side by side
+        through the one episode player (:meth:`act_batch` acts for them all), each episode then handed to the
+        hooks in order, logged, and checkpointed after an update every ``checkpoint_every`` episodes."""
         from videodrive.agents.training_log import EpisodeRecord
 
         while not budget.spent(self.episodes_done, self.steps_done):
-            self.begin_episode()
-            episode = play_episode(self.env, self.act, seed=episode_seed(self.seed, self.episodes_done),
-                                   on_step=self.on_step, record=self.records_episodes)
-            self.episodes_done += 1
-            self.steps_done += episode.steps
-            updates = self.updates_done
-            self.end_episode(episode)
-            record = EpisodeRecord(self.episodes_done, self.logged_reward(episode), episode.steps,
-                                   episode.termination, log.elapsed(), self.steps_done, episode.frames)
-            log.add(record)
-            if checkpoint_path is not None and self.updates_done != updates and self.episodes_done % checkpoint_every == 0:
-                self.save(checkpoint_path)
-            if callback is not None and callback(self, record) is False:
-                break
+            n = self.round_size(budget)
+            for _ in range(n):
+                self.begin_episode()
+            seeds = [episode_seed(self.seed, self.episodes_done + j) for j in range(n)]
+            episodes = play_episodes(self.training_envs(n), self.act_batch, seeds,
+                                     on_step=lambda i, step: self.on_step(step), record=self.records_episodes)
+            for episode in episodes:
+                self.episodes_done += 1
+                self.steps_done += episode.steps
+                updates = self.updates_done
+                self.end_episode(episode)
+                record = EpisodeRecord(self.episodes_done, self.logged_reward(episode), episode.steps,
+                                       episode.termination, log.elapsed(), self.steps_done, episode.frames)
+                log.add(record)
+                if checkpoint_path is not None and self.updates_done != updates and self.episodes_done % checkpoint_every == 0:
+                    self.save(checkpoint_path)
+                if callback is not None and callback(self, record) is False:
+                    self.flush()
+                    return
         self.flush()
 
     # --------------------------------------------------------- checkpoints

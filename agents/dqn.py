@@ -60,14 +60,19 @@ class DuelingQNetwork(nn.Module):
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         return dueling_q(*self.streams(maps, scalars))
 
+    def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """Q(s, ·) of maps already through :func:`~videodrive.agents.network.prepare_maps`."""
+        h = self.torso.forward_prepared(prepared, scalars)
+        return dueling_q(self.value(h), self.advantage(h))
+
 
 class ReplayMemory:
-    """A ring buffer of transitions (maps stored as uint8)."""
+    """A ring buffer of transitions; maps stored as the networks consume them (uint8, or pooled float32)."""
 
-    def __init__(self, size: int, map_shape: tuple[int, int, int]):
+    def __init__(self, size: int, map_shape: tuple[int, ...], map_dtype: np.dtype = np.uint8):
         self.size = size
-        self.maps = np.zeros((size, *map_shape), np.uint8)
-        self.next_maps = np.zeros((size, *map_shape), np.uint8)
+        self.maps = np.zeros((size, *map_shape), map_dtype)
+        self.next_maps = np.zeros((size, *map_shape), map_dtype)
         self.scalars = np.zeros((size, layout.N_SCALARS), np.float32)
         self.next_scalars = np.zeros((size, layout.N_SCALARS), np.float32)
         self.actions = np.zeros(size, np.int64)
@@ -80,6 +85,7 @@ class ReplayMemory:
         return self.size if self.full else self.pos
 
     def add(self, obs, action: int, reward: float, next_obs, terminated: bool) -> None:
+        """Store a transition; ``obs["map"]`` and ``next_obs["map"]`` in the memory's map shape."""
         i = self.pos
         self.maps[i], self.scalars[i] = obs["map"], obs["scalars"]
         self.next_maps[i], self.next_scalars[i] = next_obs["map"], next_obs["scalars"]
@@ -117,8 +123,10 @@ class DuelingDQN(Learner):
         self.q = DuelingQNetwork(self.map_shape, n, self.config.network)
         self.q_target = DuelingQNetwork(self.map_shape, n, self.config.network)
         self.q_target.load_state_dict(self.q.state_dict())
-        self.memory = ReplayMemory(self.config.buffer_size, self.map_shape)
+        stored = self.tensors({"map": np.zeros(self.map_shape, np.uint8), "scalars": np.zeros(layout.N_SCALARS, np.float32)})[0]
+        self.memory = ReplayMemory(self.config.buffer_size, tuple(stored.shape[1:]), stored.cpu().numpy().dtype)
         self._episode_steps = 0  # steps of the episode being played (not yet in steps_done)
+        self._last_prepared: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # (raw map, its prepared form)
 
     def modules(self):
         return {"q": self.q, "q_target": self.q_target}
@@ -137,10 +145,21 @@ class DuelingDQN(Learner):
 
     def predict(self, obs, deterministic: bool = True) -> np.ndarray:
         """The greedy action argmax_a Q(s, a) (DQN acts greedily whatever ``deterministic`` says)."""
-        maps, scalars = self.tensors(obs)
+        maps = torch.as_tensor(self.prepared_map(obs)[None], device=self.device)
+        scalars = torch.as_tensor(np.asarray(obs["scalars"], np.float32)[None], device=self.device)
         with torch.no_grad():
-            flat = int(self.q(maps, scalars).argmax(dim=1)[0])
+            flat = int(self.run(self.q, maps, scalars).argmax(dim=1)[0])
         return np.array(layout.unflatten_action(flat, self.n_angles), dtype=np.int64)
+
+    def prepared_map(self, obs) -> np.ndarray:
+        """``obs["map"]`` as the memory stores it; the observation last asked about is remembered, so a map acted
+        on and then stored is prepared once."""
+        raw, prepared = self._last_prepared
+        if raw is not obs["map"]:
+            maps, _ = self.tensors({"map": obs["map"], "scalars": obs["scalars"]})
+            raw, prepared = obs["map"], maps[0].cpu().numpy()
+            self._last_prepared = (raw, prepared)
+        return prepared
 
     def act(self, obs) -> np.ndarray:
         if self.rng.random() < self.epsilon():
@@ -153,7 +172,9 @@ class DuelingDQN(Learner):
     def on_step(self, step: Step) -> None:
         c = self.config
         action = layout.flatten_action(step.action[0], step.action[1], self.n_angles)
-        self.memory.add(step.obs, action, step.reward, step.next_obs, step.terminated)
+        obs = {"map": self.prepared_map(step.obs), "scalars": step.obs["scalars"]}
+        next_obs = {"map": self.prepared_map(step.next_obs), "scalars": step.next_obs["scalars"]}
+        self.memory.add(obs, action, step.reward, next_obs, step.terminated)
         self._episode_steps += 1
         step = self.steps_in_training
         if step >= c.learning_starts and step % c.train_freq == 0 and len(self.memory) >= c.batch_size:
@@ -165,12 +186,13 @@ class DuelingDQN(Learner):
         idx = self.rng.integers(len(self.memory), size=c.batch_size)
         batch = self.memory.sample(idx, self.device)
         with torch.no_grad():
-            next_q = torch.cat([self.q_target(batch["next_maps"][mb], batch["next_scalars"][mb]) for mb in minibatches(c.batch_size, c.minibatch)])
+            next_q = torch.cat([self.run(self.q_target, batch["next_maps"][mb], batch["next_scalars"][mb])
+                                for mb in minibatches(c.batch_size, c.minibatch)])
             targets = batch["rewards"] + c.gamma * (1.0 - batch["terminated"]) * next_q.max(dim=1).values
         opt = self.optimizers["q"]
         opt.zero_grad()
         for mb in minibatches(c.batch_size, c.minibatch):
-            q = self.q(batch["maps"][mb], batch["scalars"][mb]).gather(1, batch["actions"][mb, None]).squeeze(1)
+            q = self.run(self.q, batch["maps"][mb], batch["scalars"][mb]).gather(1, batch["actions"][mb, None]).squeeze(1)
             (((q - targets[mb]) ** 2).sum() / c.batch_size).backward()
         opt.step()
         self.updates_done += 1

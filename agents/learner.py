@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from videodrive.agents.base import NetworkAgent
-from videodrive.agents.network import NetworkConfig, obs_to_tensors
+from videodrive.agents.network import NetworkConfig, obs_to_tensors, prepare_maps
 from videodrive.envs.episode import Episode
 
 
@@ -38,6 +38,9 @@ class LearnerConfig:
     minibatch: int = 128  # maps per forward/backward chunk of an update (bounds memory, not the maths)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     device: str = "cpu"  # "cpu", "cuda", or "auto" (CUDA when torch sees it)
+    # Prepare each map once (scale, pool_input) for all of the agent's networks and keep it prepared; False: every
+    # network prepares it again, as before (the same numbers; the benchmark's reference path).
+    prepared_maps: bool = True
 
 
 def resolve_device(device: str) -> torch.device:
@@ -93,10 +96,12 @@ def rollout_from_state(state: dict[str, Any]) -> Rollout:
     return Rollout(**{k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in state.items()})
 
 
-def stack_rollouts(rollouts: list[Rollout], device: torch.device) -> dict[str, torch.Tensor]:
-    """The steps of several episodes as tensors on ``device``: maps, scalars, actions, rewards."""
+def stack_rollouts(rollouts: list[Rollout], device: torch.device, prepare_pool: int | None = None) -> dict[str, torch.Tensor]:
+    """The steps of several episodes as tensors on ``device``: maps, scalars, actions, rewards; the maps through
+    :func:`~videodrive.agents.network.prepare_maps` when ``prepare_pool`` is given."""
+    maps = torch.as_tensor(np.concatenate([r.maps for r in rollouts]), device=device)
     return {
-        "maps": torch.as_tensor(np.concatenate([r.maps for r in rollouts]), device=device),
+        "maps": maps if prepare_pool is None else prepare_maps(maps, prepare_pool),
         "scalars": torch.as_tensor(np.concatenate([r.scalars for r in rollouts]), device=device),
         "actions": torch.as_tensor(np.concatenate([r.actions for r in rollouts]), device=device),
         "rewards": torch.as_tensor(np.concatenate([r.rewards for r in rollouts]), device=device),
@@ -147,9 +152,26 @@ class Learner(NetworkAgent):
         """The sum of the float32 rewards the update trains on."""
         return float(np.asarray(episode.rewards, dtype=np.float32).sum())
 
-    def tensors(self, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
-        """One observation (or a stacked batch) as ``(maps, scalars)`` on the agent's device."""
-        return obs_to_tensors(obs, self.device)
+    def tensors(self, obs: dict[str, np.ndarray] | list[dict[str, np.ndarray]]) -> tuple[torch.Tensor, torch.Tensor]:
+        """One observation, a stacked batch or a list of observations as ``(maps, scalars)`` on the agent's
+        device; the maps prepared (:func:`~videodrive.agents.network.prepare_maps`) when ``prepared_maps``."""
+        if isinstance(obs, list):
+            obs = {"map": np.stack([o["map"] for o in obs]), "scalars": np.stack([o["scalars"] for o in obs])}
+        maps, scalars = obs_to_tensors(obs, self.device)
+        return (prepare_maps(maps, self.config.network.pool_input) if self.prepared else maps), scalars
+
+    @property
+    def prepared(self) -> bool:
+        """Whether the maps the networks are given are prepared (see ``LearnerConfig.prepared_maps``)."""
+        return self.config.prepared_maps
+
+    def stack(self, rollouts: list[Rollout]) -> dict[str, torch.Tensor]:
+        """:func:`stack_rollouts` on the agent's device, maps prepared when ``prepared_maps``."""
+        return stack_rollouts(rollouts, self.device, self.config.network.pool_input if self.prepared else None)
+
+    def run(self, net: nn.Module, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """``net`` (a torso with a head) on maps from :meth:`tensors` or :meth:`stack`."""
+        return net.forward_prepared(maps, scalars) if self.prepared else net(maps, scalars)
 
     # ------------------------------------------------------------ checkpoints
     def state(self, resumable: bool = True) -> dict[str, Any]:

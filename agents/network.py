@@ -15,12 +15,17 @@ their heads (logits, values, advantages) on top. Sizes live in the frozen
   are ``softmax(c)`` over the six, and the six embeddings, each scaled by its
   weight, are concatenated (6·e = 60).
 * the two branches are concatenated and mapped to ``out_features`` = 100 (ReLU).
+
+Preparing the map — scaling uint8 to [0, 1] and the ``pool_input`` average-pool — is the same for every
+network of an agent, so :func:`prepare_maps` does it once per observation and each network's
+``forward_prepared`` starts after it; ``forward`` on a raw map is the two in a row, and gives the same numbers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from gymnasium import spaces
 from torch import nn
 
@@ -72,6 +77,15 @@ class ScalarAttention(nn.Module):
         return (emb * w.unsqueeze(-1)).flatten(1)
 
 
+def prepare_maps(maps: torch.Tensor, pool: int) -> torch.Tensor:
+    """What a torso's conv stack consumes of a batch of uint8 maps: scaled to [0, 1] and average-pooled by
+    ``pool``; with ``pool == 1`` the uint8 map itself (its scaling, cheap, stays in the forward pass), so a
+    prepared map never takes more memory than the raw one."""
+    if pool == 1:
+        return maps
+    return F.avg_pool2d(maps.float() / 255.0, pool)
+
+
 class Torso(nn.Module):
     """The paper's feature network for one map shape; see the module docstring."""
 
@@ -96,10 +110,22 @@ class Torso(nn.Module):
         self.head = nn.Sequential(nn.Linear(n + self.attention.out_features, config.out_features), nn.ReLU())
         self.out_features = config.out_features
 
+        self._first_after_pool = 1 if config.pool_input > 1 else 0  # the cnn layer a prepared map enters at
+
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """Features of raw maps (uint8, or float already in [0, 1]) and scalars."""
         if maps.dtype == torch.uint8:
             maps = maps.float() / 255.0
         return self.head(torch.cat([self.cnn(maps), self.attention(scalars.float())], dim=1))
+
+    def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """Features of maps already through :func:`prepare_maps` (with this torso's ``pool_input``)."""
+        if prepared.dtype == torch.uint8:
+            prepared = prepared.float() / 255.0
+        x = prepared
+        for layer in self.cnn[self._first_after_pool:]:
+            x = layer(x)
+        return self.head(torch.cat([x, self.attention(scalars.float())], dim=1))
 
 
 def obs_to_tensors(obs: dict[str, np.ndarray], device: torch.device | str = "cpu") -> tuple[torch.Tensor, torch.Tensor]:

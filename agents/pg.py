@@ -2,8 +2,8 @@
 
 Read top to bottom:
 
-1. play K episodes with the current policy (``episodes_per_update``; paper K = 5),
-   one forward pass per actor per step, no gradients;
+1. play K episodes with the current policy (``episodes_per_update``; paper K = 5), side by side on K copies
+   of the env (``batched_play``): one forward pass per actor per step for all K, no gradients;
 2. per step, the discounted return ``G_t`` (:func:`~videodrive.agents.returns.discounted_returns`)
    minus a constant baseline ``b`` (the batch mean of ``G_t`` unless the config fixes it);
 3. each actor is updated with its own log-probability: for MA, φ1 (speed) with
@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from videodrive.agents.learner import (
-    Learner, LearnerConfig, Rollout, minibatches, rollout_from_state, rollout_state, stack_rollouts,
+    Learner, LearnerConfig, Rollout, minibatches, rollout_from_state, rollout_state,
 )
 from videodrive.envs.episode import Episode
 from videodrive.agents.policy import ActorSet
@@ -36,6 +36,9 @@ class PGConfig(LearnerConfig):
     baseline: float | None = None  # the constant baseline b; None: the batch mean of G_t
     normalize_advantages: bool = False  # divide G_t − b by its batch std
     entropy_coef: float = 0.0  # entropy bonus (not in the paper)
+    # Play a batch's K episodes side by side on K copies of the env, one forward pass a step for all (the
+    # policy is fixed within a batch, so the update is the same); False: one after the other.
+    batched_play: bool = True
 
 
 class PolicyGradient(Learner):
@@ -54,7 +57,17 @@ class PolicyGradient(Learner):
 
     def predict(self, obs, deterministic: bool = False) -> np.ndarray:
         maps, scalars = self.tensors(obs)
-        return self.policy.act(maps, scalars, deterministic, self.generator)[0].numpy()
+        return self.policy.act(maps, scalars, deterministic, self.generator, self.prepared)[0].numpy()
+
+    def act_batch(self, observations) -> list[np.ndarray]:
+        maps, scalars = self.tensors(observations)
+        return list(self.policy.act(maps, scalars, False, self.generator, self.prepared).numpy())
+
+    def round_size(self, budget) -> int:
+        """The episodes left to fill the batch, played side by side (``batched_play`` and an episode budget)."""
+        if not self.config.batched_play or budget.episodes is None:
+            return 1
+        return max(1, min(self.config.episodes_per_update - len(self.batch), budget.episodes - self.episodes_done))
 
     def end_episode(self, episode: Episode) -> None:
         self.batch.append(Rollout.from_episode(episode))
@@ -77,7 +90,7 @@ class PolicyGradient(Learner):
 
     def update(self, rollouts: list[Rollout], actors: tuple[str, ...] | None = None) -> None:
         """One gradient step for each actor in ``actors`` (default: all) on a batch of episodes."""
-        data = stack_rollouts(rollouts, self.device)
+        data = self.stack(rollouts)
         self.step_actors(data, self.advantages(rollouts), actors)
         self.updates_done += 1
 
@@ -88,7 +101,7 @@ class PolicyGradient(Learner):
             opt = self.optimizers[name]
             opt.zero_grad()
             for mb in minibatches(n, self.config.minibatch):
-                dist = self.policy.distribution(name, data["maps"][mb], data["scalars"][mb])
+                dist = self.policy.distribution(name, data["maps"][mb], data["scalars"][mb], self.prepared)
                 logp = dist.log_prob(self.policy.targets(data["actions"][mb])[name])
                 loss = -(logp * adv[mb]).sum() / n - self.config.entropy_coef * dist.entropy().sum() / n
                 loss.backward()

@@ -32,6 +32,10 @@ class Actor(nn.Module):
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         return self.logits(self.torso(maps, scalars))
 
+    def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """Logits of maps already through :func:`~videodrive.agents.network.prepare_maps`."""
+        return self.logits(self.torso.forward_prepared(prepared, scalars))
+
 
 class Critic(nn.Module):
     """The torso plus a linear head giving the state value V(s)."""
@@ -43,6 +47,10 @@ class Critic(nn.Module):
 
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         return self.value(self.torso(maps, scalars)).squeeze(-1)
+
+    def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        """V(s) of maps already through :func:`~videodrive.agents.network.prepare_maps`."""
+        return self.value(self.torso.forward_prepared(prepared, scalars)).squeeze(-1)
 
 
 class ActorSet(nn.Module):
@@ -61,19 +69,25 @@ class ActorSet(nn.Module):
             return {"speed": actions[:, 0], "angle": actions[:, 1]}
         return {"joint": actions[:, 0] * self.n_angles + actions[:, 1]}
 
-    def distribution(self, name: str, maps: torch.Tensor, scalars: torch.Tensor) -> Categorical:
+    def logits(self, name: str, maps: torch.Tensor, scalars: torch.Tensor, prepared: bool = False) -> torch.Tensor:
+        """Actor ``name``'s logits for a batch of raw maps, or of prepared ones (``prepared=True``)."""
+        actor = self.actors[name]
+        return actor.forward_prepared(maps, scalars) if prepared else actor(maps, scalars)
+
+    def distribution(self, name: str, maps: torch.Tensor, scalars: torch.Tensor, prepared: bool = False) -> Categorical:
         """π_name(· | s) of actor ``name`` for a batch of states; its ``log_prob`` of :meth:`targets` is log π_name(a | s).
 
         For MA the joint log-probability is the sum over the two actors' (the appendix's decomposition).
         """
-        return Categorical(logits=self.actors[name](maps, scalars))
+        return Categorical(logits=self.logits(name, maps, scalars, prepared))
 
     @torch.no_grad()
-    def act(self, maps: torch.Tensor, scalars: torch.Tensor, deterministic: bool, generator: torch.Generator | None) -> torch.Tensor:
+    def act(self, maps: torch.Tensor, scalars: torch.Tensor, deterministic: bool, generator: torch.Generator | None,
+            prepared: bool = False) -> torch.Tensor:
         """Env-form actions ``(B, 2)``: sampled with ``generator`` (on CPU), or the most likely."""
         picks = {}
-        for name, actor in self.actors.items():
-            logits = actor(maps, scalars).cpu()
+        for name in self.actors:
+            logits = self.logits(name, maps, scalars, prepared).cpu()
             if deterministic:
                 picks[name] = logits.argmax(dim=1)
             else:

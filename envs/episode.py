@@ -1,15 +1,17 @@
 """The one episode player: every episode anybody plays — training, the bench's test, ``videodrive render`` —
-is :func:`play_episode`.
+is played by :func:`play_episodes` (several envs side by side) or its one-env form :func:`play_episode`.
 
-It resets an env with the videodrive layout (``info["frame"]`` and ``info["termination"]`` in every ``info``,
-:mod:`videodrive.envs.layout`), asks ``policy(obs)`` for each action until the episode ends, and returns its
-totals as an :class:`Episode`. Per-step work is a hook (``on_step``, given a :class:`Step`); the step-by-step
-record (observations and actions, what a learner's update needs) is kept only when ``record=True``.
+It resets envs with the videodrive layout (``info["frame"]`` and ``info["termination"]`` in every ``info``,
+:mod:`videodrive.envs.layout`), asks the policy for each action until every episode has ended, and returns
+their totals as :class:`Episode` records. Per-step work is a hook (``on_step``, given a :class:`Step`); the
+step-by-step record (observations and actions, what a learner's update needs) is kept only when
+``record=True``. Side by side, the policy is asked once a step for the envs still playing, in env order — one
+batched forward pass of a network instead of one per env.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,6 +71,65 @@ class Episode:
         return (self.step_frames[-1] if self.step_frames else self.start_frame) - self.start_frame
 
 
+#: ``batch_policy(observations) -> actions``: one action per observation, in order.
+BatchPolicy = Callable[[list[Obs]], Sequence[np.ndarray]]
+
+
+def play_episodes(
+    envs: Sequence[gym.Env],
+    batch_policy: BatchPolicy,
+    seeds: Sequence[int | None],
+    *,
+    options: dict[str, Any] | None = None,
+    on_reset: Callable[[int, Obs, dict[str, Any]], None] | None = None,
+    on_step: Callable[[int, Step], None] | None = None,
+    record: bool = False,
+    max_steps: int | None = None,
+) -> list[Episode]:
+    """Play one episode on each of ``envs`` side by side, env ``i`` from ``reset(seed=seeds[i], options=options)``.
+
+    ``on_reset(i, obs, info)`` runs after env ``i``'s reset and ``on_step(i, step)`` after each of its steps;
+    ``record`` keeps the observations and actions; ``max_steps`` stops each episode early (then it counts as
+    cut, not terminated).
+    """
+    obs: list[Obs] = []
+    episodes: list[Episode] = []
+    last_info: list[dict[str, Any]] = []
+    for i, (env, seed) in enumerate(zip(envs, seeds, strict=True)):
+        o, info = env.reset(seed=seed, options=options)
+        if on_reset is not None:
+            on_reset(i, o, info)
+        obs.append(o)
+        last_info.append(info)
+        episodes.append(Episode([], [], int(info["frame"]), info["termination"], False))
+    playing = [i for i in range(len(envs)) if max_steps is None or max_steps > 0]
+    while playing:
+        actions = batch_policy([obs[i] for i in playing])
+        still = []
+        for i, action in zip(playing, actions, strict=True):
+            episode = episodes[i]
+            next_obs, reward, terminated, truncated, info = envs[i].step(action)
+            reward = float(reward)
+            if record:
+                episode.observations.append(obs[i])
+                episode.actions.append(action)
+            episode.rewards.append(reward)
+            episode.step_frames.append(int(info["frame"]))
+            if on_step is not None:
+                on_step(i, Step(obs[i], action, reward, next_obs, bool(terminated), bool(truncated), info))
+            obs[i], last_info[i] = next_obs, info
+            if terminated or truncated:
+                episode.terminated = bool(terminated)
+            elif max_steps is None or episode.steps < max_steps:
+                still.append(i)
+        playing = still
+    for i, episode in enumerate(episodes):
+        if record:
+            episode.observations.append(obs[i])
+        episode.termination = last_info[i]["termination"]
+    return episodes
+
+
 def play_episode(
     env: gym.Env,
     policy: Policy,
@@ -80,31 +141,13 @@ def play_episode(
     record: bool = False,
     max_steps: int | None = None,
 ) -> Episode:
-    """Play one episode of ``policy`` on ``env`` from ``env.reset(seed=seed, options=options)``.
+    """Play one episode of ``policy(obs) -> action`` on ``env`` (:func:`play_episodes` with one env).
 
     ``on_reset(obs, info)`` runs after the reset, ``on_step(step)`` after every step; ``record`` keeps the
     observations and actions; ``max_steps`` stops early (the episode then counts as cut, not terminated).
     """
-    obs, info = env.reset(seed=seed, options=options)
-    if on_reset is not None:
-        on_reset(obs, info)
-    episode = Episode([], [], int(info["frame"]), info["termination"], False)
-    while max_steps is None or episode.steps < max_steps:
-        action = policy(obs)
-        next_obs, reward, terminated, truncated, info = env.step(action)
-        reward = float(reward)
-        if record:
-            episode.observations.append(obs)
-            episode.actions.append(action)
-        episode.rewards.append(reward)
-        episode.step_frames.append(int(info["frame"]))
-        if on_step is not None:
-            on_step(Step(obs, action, reward, next_obs, bool(terminated), bool(truncated), info))
-        obs = next_obs
-        if terminated or truncated:
-            episode.terminated = bool(terminated)
-            break
-    if record:
-        episode.observations.append(obs)
-    episode.termination = info["termination"]
-    return episode
+    return play_episodes(
+        [env], lambda observations: [policy(observations[0])], [seed], options=options, record=record,
+        on_reset=None if on_reset is None else (lambda i, obs, info: on_reset(obs, info)),
+        on_step=None if on_step is None else (lambda i, step: on_step(step)), max_steps=max_steps,
+    )[0]

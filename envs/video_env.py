@@ -168,6 +168,18 @@ class VideoDriveEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
+    def __deepcopy__(self, memo: dict[int, Any]) -> VideoDriveEnv:
+        """A copy that plays its own episodes over the same perception cache (shared, read-only: a copy costs
+        no memory for the video) — what a learner playing several episodes side by side makes."""
+        import copy
+
+        new = copy.copy(self)
+        memo[id(self)] = new
+        new.config = copy.deepcopy(self.config, memo)
+        new._np_random = copy.deepcopy(self._np_random, memo)
+        new._renderer = None
+        return new
+
     # -------------------------------------------------------------- helpers
     def _parse_action(self, action) -> tuple[int, int]:
         try:

@@ -16,7 +16,7 @@ from helpers.torch_threads import torch_threads
 from videodrive.agents import AGENTS, load_agent, make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout, resolve_device
-from videodrive.agents.network import NetworkConfig, ScalarAttention, Torso, map_shape, min_map_size
+from videodrive.agents.network import NetworkConfig, ScalarAttention, Torso, map_shape, min_map_size, obs_to_tensors
 from videodrive.agents.policy import ActorSet
 from videodrive.agents.presets import FAST_NETWORK
 from videodrive.agents.returns import discounted_returns, dueling_q, next_values, td_advantages, td_targets
@@ -80,7 +80,7 @@ def test_next_values_keeps_episodes_apart():
 def test_dueling_advantages_have_zero_mean(env):
     agent = tiny("dueling-dqn-sa", env)
     obs, _ = env.reset(seed=0)
-    maps, scalars = agent.tensors(obs)
+    maps, scalars = obs_to_tensors(obs)
     value, adv = agent.q.streams(maps, scalars)
     q = agent.q(maps, scalars)
     assert q.shape == (1, agent.n_speeds * agent.n_angles)
@@ -342,8 +342,11 @@ def test_learners_run_on_a_highway_adapter(name):
 
 
 def test_a_checkpoint_written_mid_batch_resumes_exactly(env, tmp_path):
-    straight = tiny("pg-sa", env, seed=5, episodes_per_update=3).learn(total_episodes=6)
-    first = tiny("pg-sa", env, seed=5, episodes_per_update=3)
+    """With a batch's episodes played one after the other (batched_play=False). Played side by side, a batch cut
+    by a mid-batch checkpoint is played in two rounds, so its sampling differs (tests/test_fast_path.py resumes
+    from the checkpoints the bench writes, after updates, exactly)."""
+    straight = tiny("pg-sa", env, seed=5, episodes_per_update=3, batched_play=False).learn(total_episodes=6)
+    first = tiny("pg-sa", env, seed=5, episodes_per_update=3, batched_play=False)
     first.learn(total_episodes=4, callback=lambda a, rec: a.save(tmp_path / "mid.pt") if rec.episode == 4 else None)
     resumed = load_agent("pg-sa", tmp_path / "mid.pt", env)  # saved with one episode of the second batch pending
     assert resumed.episodes_done == 4 and len(resumed.batch) == 1

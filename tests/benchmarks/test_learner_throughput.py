@@ -1,0 +1,121 @@
+"""Learner throughput, the reference path against the new one, side by side in one run (issue 16).
+
+Run with ``make benchmarks`` (or ``pytest tests/benchmarks/test_learner_throughput.py --benchmark-only -s``).
+One torch thread, the real clip solidWhiteRight.mp4 of the data folder (perceived as the default profile
+perceives it, cached), w = 224. For pg-ma, a2c-ma, dueling-dqn-sa and sb3-ppo it trains a fresh agent per
+path and reports env steps per second of training (acting, env and updates together):
+
+* ``reference``: ``prepared_maps=False, batched_play=False`` with the ``fast`` network of 979b048 — the
+  path before issue 16 (every network converts and pools the map again; a batch's episodes one at a time);
+* ``new``: ``prepared_maps=True, batched_play=True`` with the same network;
+* ``new + preset``: the new path with the ``fast`` preset's network of today.
+
+The paths take turns, two rounds, and each keeps its faster round, so that the machine's load hits them alike.
+For the new path it also reports the share of the run spent outside the networks' forward and backward passes
+and the optimiser (cProfile). Ratios are what to read: this machine's speed varies about 3× from day to day.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import os
+import pstats
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import videodrive.envs  # noqa: F401
+from helpers.torch_threads import torch_threads
+from videodrive.agents import make_agent
+from videodrive.agents.network_config import NetworkConfig
+from videodrive.agents.presets import FAST_NETWORK
+from videodrive.bench.harness import real_perception
+from videodrive.bench.profiles import load_profile
+from videodrive.envs import VIDEO_DRIVE_ID
+from videodrive.envs.paths import find_data_dir_or_none
+
+#: The ``fast`` network of 979b048 (the reference path's).
+FAST_979B048 = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32)
+REFERENCE = {"prepared_maps": False, "batched_play": False, "network": FAST_979B048}
+NEW = {"prepared_maps": True, "batched_play": True, "network": FAST_979B048}
+NEW_PRESET = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK}
+#: Training episodes per measured run (PG: 6 updates of K = 5; DQN past learning_starts).
+EPISODES = {"pg-ma": 30, "a2c-ma": 20, "dueling-dqn-sa": 20, "sb3-ppo": 20}
+RESULTS: dict[tuple[str, str], float] = {}
+
+
+@pytest.fixture(scope="module")
+def env(session_cache):
+    data = find_data_dir_or_none()
+    if data is None:
+        pytest.skip("no data folder (../shared/data or $VIDEODRIVE_DATA): the benchmark plays a real clip")
+    perception = real_perception(data.path, load_profile("default"))
+    e = gym.make(VIDEO_DRIVE_ID, video=str(data.path / "videos" / "solidWhiteRight.mp4"), perception=perception,
+                 cache_dir=session_cache).unwrapped
+    yield e
+    e.close()
+
+
+def _options(name: str, path: dict) -> dict:
+    if name == "sb3-ppo":
+        return {"network": path["network"]}
+    if name == "dueling-dqn-sa":
+        return {k: v for k, v in path.items() if k != "batched_play"}
+    return dict(path)
+
+
+def steps_per_second(env, name: str, path: dict, profile: Path | None = None) -> float:
+    agent = make_agent(name, env, seed=0, preset="fast", **_options(name, path))
+    profiler = cProfile.Profile() if profile else None
+    t0 = time.perf_counter()
+    if profiler:
+        profiler.enable()
+    agent.learn(total_episodes=EPISODES[name])
+    if profiler:
+        profiler.disable()
+        profiler.dump_stats(profile)
+    return agent.steps_done / (time.perf_counter() - t0)
+
+
+def outside_networks_share(profile: Path) -> float:
+    """Share of the profiled run's time not spent in a network's forward or backward pass or Adam's step."""
+    stats = pstats.Stats(str(profile))
+    total = max(ct for (_, _, _, ct, _) in stats.stats.values())
+    inside = 0.0
+    for (file, _, func), (_, _, _, ct, _) in stats.stats.items():
+        top_forward = func == "_wrapped_call_impl" and file.endswith(os.path.join("nn", "modules", "module.py"))
+        backward = func == "backward" and file.endswith(os.path.join("torch", "_tensor.py"))
+        optimiser = func == "step" and file.endswith(os.path.join("optim", "adam.py"))
+        if top_forward or backward or optimiser:
+            inside += ct
+    return max(0.0, 1.0 - inside / total)
+
+
+@pytest.mark.parametrize("name", list(EPISODES))
+def test_learner_throughput(benchmark, env, name, tmp_path):
+    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {"reference": REFERENCE, "new": NEW, "new + preset": NEW_PRESET}
+    best = {label: 0.0 for label in paths}
+
+    def measure() -> None:
+        with torch_threads(1):
+            for _ in range(2):
+                for label, path in paths.items():
+                    best[label] = max(best[label], steps_per_second(env, name, path))
+
+    benchmark.pedantic(measure, rounds=1, iterations=1)
+    share = None
+    if name != "sb3-ppo":
+        with torch_threads(1):
+            steps_per_second(env, name, NEW_PRESET, profile=tmp_path / "new.prof")
+        share = outside_networks_share(tmp_path / "new.prof")
+    line = ", ".join(f"{label} {sps:.0f} steps/s" for label, sps in best.items())
+    ratios = {label: best[label] / best["reference"] for label in best if label != "reference"}
+    print(f"\n{name}: {line}; " + ", ".join(f"{label}/reference {r:.2f}×" for label, r in ratios.items())
+          + (f"; outside forward/backward/Adam on the new path: {share:.0%}" if share is not None else ""))
+    benchmark.extra_info.update({f"{label} steps/s": round(v, 1) for label, v in best.items()})
+    benchmark.extra_info.update({f"{label}/reference": round(r, 3) for label, r in ratios.items()})
+    if share is not None:
+        benchmark.extra_info["outside networks share"] = round(share, 3)
+    RESULTS.update({(name, label): v for label, v in best.items()})

@@ -1,0 +1,124 @@
+"""The cheaper training path does the same maths as the path before it (issue 16).
+
+The reference path is ``prepared_maps=False, batched_play=False``: every network converts and pools the map
+itself, and a PG batch's episodes are played one after the other. From the same seed and the same episodes,
+the first update of each of the paper's learners along the new path gives the same parameters (max abs
+difference ≤ 1e-6), and playing a batch side by side trains like playing it in turn.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import videodrive.envs  # noqa: F401
+from helpers.torch_threads import torch_threads
+from videodrive.agents import make_agent, paper_learners
+from videodrive.agents.base import episode_seed
+from videodrive.agents.learner import Rollout
+from videodrive.agents.presets import FAST_NETWORK
+from videodrive.envs import VIDEO_DRIVE_ID
+from videodrive.envs.episode import play_episode, play_episodes
+
+W = 96
+OLD = {"prepared_maps": False}
+NEW = {"prepared_maps": True}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_torch_thread():
+    with torch_threads(1):
+        yield
+
+
+@pytest.fixture(scope="module")
+def env(session_cache):
+    return gym.make(VIDEO_DRIVE_ID, video="synthetic:curved-day", w=W, max_chunks=6, cache_dir=session_cache).unwrapped
+
+
+@torch.no_grad()
+def _max_param_diff(a, b) -> float:
+    return max(float((p - q).abs().max()) for m in a.modules() for p, q in
+               zip(a.modules()[m].parameters(), b.modules()[m].parameters()))
+
+
+def _agents(name, env, **kw):
+    extra = {"batched_play": False} if name != "dueling-dqn-sa" else {}
+    old = make_agent(name, env, seed=11, preset="fast", **OLD, **extra, **kw)
+    new = make_agent(name, env, seed=11, preset="fast", **NEW, **extra, **kw)
+    assert _max_param_diff(old, new) == 0.0  # the same initial networks
+    return old, new
+
+
+@pytest.mark.parametrize("name", [n for n in paper_learners() if n != "dueling-dqn-sa"])
+def test_first_on_policy_update_is_the_same(env, name):
+    old, new = _agents(name, env)
+    rollouts = [Rollout.from_episode(play_episode(env, old.act, seed=episode_seed(11, k), record=True)) for k in range(3)]
+    old.update(rollouts)
+    new.update(rollouts)
+    diff = _max_param_diff(old, new)
+    assert diff <= 1e-6, f"{name}: max abs parameter difference {diff:.3g} after the first update"
+    fresh = make_agent(name, env, seed=11, preset="fast")
+    with torch.no_grad():
+        moved = max(float((p - q).abs().max()) for p, q in zip(old.policy.parameters(), fresh.policy.parameters()))
+    assert moved > 1e-5  # the update did something
+
+
+def test_first_dqn_update_is_the_same(env):
+    old, new = _agents("dueling-dqn-sa", env, learning_starts=10**9, batch_size=32)
+    for agent in (old, new):  # the same transitions into both memories (one is stored prepared)
+        for k in range(3):
+            agent.begin_episode()
+            play_episode(env, lambda obs: np.array([k % 6, (3 * k) % 17]), seed=episode_seed(11, k), on_step=agent.on_step)
+    assert old.memory.maps.dtype == np.uint8 and new.memory.maps.dtype == np.float32
+    assert new.memory.maps.shape[2:] == (W // FAST_NETWORK.pool_input,) * 2  # stored as the network consumes it
+    old.train_step()
+    new.train_step()
+    diff = _max_param_diff(old, new)
+    assert diff <= 1e-6, f"dueling-dqn-sa: max abs parameter difference {diff:.3g} after the first update"
+
+
+def test_side_by_side_episodes_are_the_episodes_one_after_the_other(env):
+    """With a deterministic policy the K envs of a batch play exactly the episodes played in turn."""
+    agent = make_agent("intelligent", env)
+    seeds = [episode_seed(3, k) for k in range(4)]
+    envs = [env] + [copy.deepcopy(env) for _ in range(3)]
+    together = play_episodes(envs, lambda obs: [agent.predict(o) for o in obs], seeds, record=True)
+    for seed, ep in zip(seeds, together):
+        alone = play_episode(env, agent.predict, seed=seed, record=True)
+        assert (alone.rewards, alone.step_frames, alone.termination) == (ep.rewards, ep.step_frames, ep.termination)
+        assert all(np.array_equal(a["map"], b["map"]) for a, b in zip(alone.observations, ep.observations))
+
+
+def test_batched_play_makes_the_same_number_of_updates_and_resumes(env, tmp_path):
+    from videodrive.agents import load_agent
+
+    agent = make_agent("pg-ma", env, seed=5, preset="fast", episodes_per_update=3).learn(total_episodes=7)
+    assert agent.episodes_done == 7 and agent.updates_done == 3  # 3 + 3 + the partial batch of 1
+    assert [r.episode for r in agent.training_records] == list(range(1, 8))
+    straight = make_agent("pg-ma", env, seed=5, preset="fast", episodes_per_update=3).learn(total_episodes=9)
+    first = make_agent("pg-ma", env, seed=5, preset="fast", episodes_per_update=3).learn(
+        total_episodes=6, checkpoint_path=tmp_path / "ck.pt")
+    resumed = load_agent("pg-ma", tmp_path / "ck.pt", env).learn(total_episodes=9)
+    assert first.episodes_done == 6 and _max_param_diff(straight, resumed) == 0.0
+
+
+def test_a_prepared_map_takes_no_more_memory_than_the_raw_one(env):
+    from videodrive.agents.network import prepare_maps
+
+    raw = torch.zeros((1, 2, W, W), dtype=torch.uint8)
+    assert prepare_maps(raw, 1) is raw
+    pooled = prepare_maps(raw, 4)
+    assert pooled.dtype == torch.float32 and pooled.element_size() * pooled.nelement() == raw.nelement() // 4
+
+
+def test_batched_play_runs_on_a_simulator_adapter():
+    """An adapter env is copied for side-by-side play too (highway-env's deep copy)."""
+    sim = gym.make("videodrive/TorcsOval-v0", w=64, duration=5).unwrapped
+    agent = make_agent("pg-ma", sim, seed=0, preset="fast", episodes_per_update=3).learn(total_episodes=3)
+    assert agent.updates_done == 1 and len(agent._env_copies) == 2
+    assert all(r.length >= 1 for r in agent.training_records)
