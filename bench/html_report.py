@@ -29,17 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from videodrive.bench import stats
+from videodrive.agents import IntelligentAgent
 from videodrive.bench.store import ResultStore, slug
-from videodrive.bench.tables import DISPLAY_NAMES, MISSING, Grid, RunData, claims, env_label
+from videodrive.bench.tables import BASELINES, DISPLAY_NAMES, MISSING, Grid, RunData, claims, env_label, plot_learning_curves
 
 #: The subfolder of the reports directory that holds the page's media.
 MEDIA = "media"
 #: File-name prefixes of what this module writes into ``media/`` (anything else there is left alone).
 MEDIA_PREFIXES = ("curves-", "replay-")
-#: The agents that are reference lines and the right-hand video, not learners.
-BASELINES = ("random", "intelligent")
-REFERENCE_STYLES = {"random": ("0.45", "--"), "intelligent": ("0.1", ":")}
 
 
 def display(agent: str) -> str:
@@ -137,27 +134,6 @@ class Panel:
     image: str  # relative to the reports directory
 
 
-@dataclass(frozen=True)
-class SeedBand:
-    """Rolling-mean learning curves of several seeds, cut to the shortest: their mean and lowest–highest band."""
-
-    episodes: np.ndarray  # 1 … length
-    mean: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-    seeds: int
-
-
-def seed_band(rewards: Sequence[Sequence[float]], window: int) -> SeedBand | None:
-    """The :class:`SeedBand` of each seed's training rewards (rolling mean over ``window``); None for no seed."""
-    curves = [stats.rolling_mean(r, window) for r in rewards]
-    if not curves:
-        return None
-    length = min(len(c) for c in curves)
-    stack = np.stack([c[:length] for c in curves])
-    return SeedBand(np.arange(1, length + 1), stack.mean(0), stack.min(0), stack.max(0), len(curves))
-
-
 def curve_panels(grid: Grid, out: Path) -> list[Panel]:
     """One PNG per env: every learner's rolling-mean training reward (mean over seeds, band lowest–highest seed)
     and the baselines' mean training reward as horizontal reference lines."""
@@ -166,20 +142,11 @@ def curve_panels(grid: Grid, out: Path) -> list[Panel]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = {a: plt.get_cmap("tab10")(k % 10) for k, a in enumerate(a for a in grid.agents if a not in BASELINES)}
+    colours = {a: (plt.get_cmap("tab10")(k % 10), "-") for k, a in enumerate(a for a in grid.agents if a not in BASELINES)}
     panels = []
     for env in grid.envs:
         fig, ax = plt.subplots(figsize=(5.2, 3.3))
-        for agent, colour in colours.items():
-            band = seed_band([r.rewards for r in grid.finished(env, agent) if r.rewards], grid.window)
-            if band is None:
-                continue
-            ax.plot(band.episodes, band.mean, color=colour, lw=1.3, label=f"{display(agent)} ({band.seeds})")
-            ax.fill_between(band.episodes, band.low, band.high, color=colour, alpha=0.12, lw=0)
-        for agent, (colour, style) in REFERENCE_STYLES.items():
-            means = grid.per_seed_auc(env, agent)
-            if means:
-                ax.axhline(float(np.mean(means)), color=colour, ls=style, lw=1.1, label=f"{display(agent)} mean")
+        plot_learning_curves(ax, grid, env, colours)
         ax.set_title(env_label(env), fontsize=10)
         ax.set_xlabel("episode", fontsize=8)
         ax.set_ylabel(f"reward, rolling mean of {grid.window}", fontsize=8)
@@ -291,7 +258,7 @@ def clip_views(grid: Grid, out: Path, cache_dir: str | os.PathLike[str] | None =
             continue
         view = ClipView(env_label(env))
         learner = best_learner(grid, env)
-        for agent, what in ((learner, "best learner"), ("intelligent", "intelligent agent")):
+        for agent, what in ((learner, "best learner"), (IntelligentAgent.name, "intelligent agent")):
             tested = [r for r in grid.finished(env, agent) if r.test] if agent else []
             if not tested:
                 view.sides.append(Side(f"{what}: {display(agent) if agent else 'none'}",

@@ -46,11 +46,14 @@ def git_revision(cwd: str | None = None) -> str | None:
 
 
 def cache_provenance(env: Any) -> dict[str, Any] | None:
-    """The perception cache a VideoDrive-v0 env plays (its directory, video hash, tables hash), else None."""
-    cache_obj = getattr(env.unwrapped, "cache", None)
-    meta = getattr(cache_obj, "meta", None)
-    if not isinstance(meta, dict):
+    """The perception cache a VideoDrive-v0 env plays (its directory, video hash, tables hash); None for any
+    other env (a simulator has no cache)."""
+    from videodrive.envs.video_env import VideoDriveEnv
+
+    if not isinstance(env.unwrapped, VideoDriveEnv):
         return None
+    cache_obj = env.unwrapped.cache
+    meta = cache_obj.meta
     return {
         "cache": Path(cache_obj.path).name,
         "video_sha256": meta.get("video", {}).get("sha256"),

@@ -116,35 +116,37 @@ def _test_episode(spec: RunSpec, agent: Agent) -> dict[str, Any]:
         }
         if video is not None:
             out["unseen_frames"] = unseen_ranges(video.chunks, video.train_chunks, video.test_chunks)
+            out["seen_frames"] = seen_ranges(video.chunks, video.train_chunks)
             out["video_frames"] = int(video.n_frames)
         return out
     finally:
         env.close()
 
 
+def chunk_mask(chunks: list[tuple[int, int]], ks: list[int], n: int) -> np.ndarray:
+    """Which of ``n`` frames lie in the chunks ``ks`` (``chunks[k] = (start, stop)``)."""
+    mask = np.zeros(n, bool)
+    for k in ks:
+        lo, hi = chunks[k]
+        mask[lo:hi] = True
+    return mask
+
+
+def mask_ranges(mask: np.ndarray) -> list[list[int]]:
+    """The maximal runs of True in ``mask`` as ``[start, stop)`` ranges."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return [[int(lo), int(hi)] for lo, hi in zip(edges[::2], edges[1::2])]
+
+
 def unseen_ranges(chunks: list[tuple[int, int]], train: list[int], test: list[int]) -> list[list[int]]:
     """The frame ranges ``[start, stop)`` of the test chunks that no train chunk covers (overlapping windows)."""
-    covered = np.zeros(max((hi for _, hi in chunks), default=0), bool)
-    for k in train:
-        lo, hi = chunks[k]
-        covered[lo:hi] = True
-    out: list[list[int]] = []
-    for k in sorted(test):
-        lo, hi = chunks[k]
-        f = lo
-        while f < hi:
-            if covered[f]:
-                f += 1
-                continue
-            g = f
-            while g < hi and not covered[g]:
-                g += 1
-            if out and out[-1][1] == f:
-                out[-1][1] = g
-            else:
-                out.append([f, g])
-            f = g
-    return out
+    n = max((hi for _, hi in chunks), default=0)
+    return mask_ranges(chunk_mask(chunks, test, n) & ~chunk_mask(chunks, train, n))
+
+
+def seen_ranges(chunks: list[tuple[int, int]], train: list[int]) -> list[list[int]]:
+    """The frame ranges ``[start, stop)`` the train chunks cover (what training saw)."""
+    return mask_ranges(chunk_mask(chunks, train, max((hi for _, hi in chunks), default=0)))
 
 
 def env_config(env: gym.Env, given: dict[str, Any]) -> dict[str, Any]:

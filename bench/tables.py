@@ -252,6 +252,51 @@ def table2(grid: Grid, out: Path) -> list[Path]:
     return write_table(out, "table2", "Table 2: test reward over the whole video", intro, columns, rows, records)
 
 
+@dataclass(frozen=True)
+class SeedBand:
+    """Rolling-mean learning curves of several seeds, cut to the shortest: their mean and lowest–highest band."""
+
+    episodes: np.ndarray  # 1 … length
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    seeds: int
+
+
+def seed_band(rewards: Sequence[Sequence[float]], window: int) -> SeedBand | None:
+    """The :class:`SeedBand` of each seed's training rewards (rolling mean over ``window``); None for no seed."""
+    curves = [stats.rolling_mean(r, window) for r in rewards]
+    if not curves:
+        return None
+    length = min(len(c) for c in curves)
+    stack = np.stack([c[:length] for c in curves])
+    return SeedBand(np.arange(1, length + 1), stack.mean(0), stack.min(0), stack.max(0), len(curves))
+
+
+#: How the baselines' reference lines are drawn in every learning-curve panel: colour, line style.
+BASELINE_STYLES = {RandomAgent.name: ("0.45", "--"), IntelligentAgent.name: ("0.1", ":")}
+
+
+def plot_learning_curves(ax, grid: Grid, env: str, styles: dict[str, tuple[Any, str]], band_alpha: float = 0.12) -> None:
+    """One env's panel: each agent of ``styles`` (agent → colour, line style) as the mean over seeds of its
+    rolling-mean training reward with a lowest–highest-seed band, and the baselines' mean training reward
+    (over seeds and episodes) as horizontal reference lines."""
+    for agent, (colour, style) in styles.items():
+        band = seed_band([r.rewards for r in grid.finished(env, agent) if r.rewards], grid.window)
+        if band is None:
+            continue
+        ax.plot(band.episodes, band.mean, color=colour, ls=style, lw=1.4, label=f"{DISPLAY_NAMES.get(agent, agent)} ({band.seeds})")
+        if band.seeds > 1:
+            ax.fill_between(band.episodes, band.low, band.high, color=colour, alpha=band_alpha if style == "-" else band_alpha / 2, lw=0)
+    for agent, (colour, style) in BASELINE_STYLES.items():
+        means = grid.per_seed_auc(env, agent)
+        if means:
+            ax.axhline(float(np.mean(means)), color=colour, ls=style, lw=1.1, label=f"{DISPLAY_NAMES.get(agent, agent)} mean")
+    ax.set_title(env_label(env))
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"reward, rolling mean of {grid.window}")
+
+
 def figure5(grid: Grid, out: Path) -> Path:
     import matplotlib
 
@@ -259,32 +304,21 @@ def figure5(grid: Grid, out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     colours = ("tab:blue", "tab:red", "tab:green", "tab:purple")
-    pairs = [(agent, colour, style) for (ma, sa), colour in zip(MA_SA_PAIRS, colours) for agent, style in ((ma, "-"), (sa, "--"))]
+    styles = {agent: (colour, style) for (ma, sa), colour in zip(MA_SA_PAIRS, colours) for agent, style in ((ma, "-"), (sa, "--"))}
     n = max(1, len(grid.envs))
     cols = min(3, n)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 3.4 * rows), squeeze=False)
     for ax, env in zip(axes.flat, grid.envs):
-        for agent, colour, style in pairs:
-            curves = [stats.rolling_mean(r.rewards, grid.window) for r in grid.finished(env, agent) if r.rewards]
-            if not curves:
-                continue
-            length = min(len(c) for c in curves)
-            stack = np.stack([c[:length] for c in curves])
-            x = np.arange(1, length + 1)
-            ax.plot(x, stack.mean(0), color=colour, ls=style, lw=1.4, label=f"{DISPLAY_NAMES[agent]} ({len(curves)})")
-            if len(curves) > 1:
-                ax.fill_between(x, stack.min(0), stack.max(0), color=colour, alpha=0.12 if style == "-" else 0.06)
-        ax.set_title(env_label(env))
-        ax.set_xlabel("episode")
-        ax.set_ylabel(f"reward, rolling mean of {grid.window}")
+        plot_learning_curves(ax, grid, env, styles)
         if ax.lines:
-            ax.legend(fontsize=7, loc="lower right")
+            ax.legend(fontsize=7, loc="lower right", ncol=2)
         else:
             ax.text(0.5, 0.5, "no PG / A2C run", ha="center", va="center", transform=ax.transAxes)
     for ax in list(axes.flat)[len(grid.envs):]:
         ax.axis("off")
-    fig.suptitle("Figure 5: training reward, multi-agent (solid) vs single-agent (dashed); band: lowest–highest seed")
+    fig.suptitle("Figure 5: training reward, multi-agent (solid) vs single-agent (dashed); band: lowest–highest seed; "
+                 "grey: the baselines' mean", fontsize=10)
     fig.tight_layout()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "figure5.png"
@@ -336,10 +370,11 @@ def _pairwise(grid: Grid, pairs: Iterable[tuple[str, str]], score) -> list[tuple
     return out
 
 
-def unseen_step_rewards(test: dict[str, Any]) -> list[float]:
-    """The per-step rewards of a test episode on frames that lie in no train chunk (the unseen test chunks)."""
-    unseen = test.get("unseen_frames") or []
-    inside = lambda f: any(lo <= f < hi for lo, hi in unseen)  # noqa: E731
+def step_rewards_in(test: dict[str, Any], ranges_key: str) -> list[float]:
+    """The per-step rewards of a test episode on the frames inside ``test[ranges_key]`` (``unseen_frames``: the
+    test chunks' frames in no train chunk; ``seen_frames``: the train chunks' frames)."""
+    ranges = test.get(ranges_key) or []
+    inside = lambda f: any(lo <= f < hi for lo, hi in ranges)  # noqa: E731
     return [float(r) for f, r in zip(test.get("step_frames", []), test.get("step_rewards", [])) if inside(int(f))]
 
 
@@ -366,16 +401,32 @@ def claims(grid: Grid) -> list[Verdict]:
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env, of the mean reward over the last {window} training episodes",
         [_describe(l, c) for l, c in beat_base]))
 
-    def unseen(env: str, agent: str) -> list[float]:
-        vals = [unseen_step_rewards(r.test) for r in grid.finished(env, agent) if r.test]
+    def per_frame(env: str, agent: str, ranges_key: str) -> list[float]:
+        """Each seed's mean step reward of its test episode on the frames of ``ranges_key``."""
+        vals = [step_rewards_in(r.test, ranges_key) for r in grid.finished(env, agent) if r.test]
         return [float(np.mean(v)) for v in vals if v]
 
-    general = _pairwise(grid, [(l, RandomAgent.name) for l in LEARNERS], unseen)
+    def unseen(env: str, agent: str) -> list[float]:
+        return per_frame(env, agent, "unseen_frames")
+
+    general = _pairwise(grid, [(l, b) for l in LEARNERS for b in BASELINES], unseen)
+    gaps = [(f"{env_label(env)}: {DISPLAY_NAMES.get(l, l)} unseen vs seen frames",
+             stats.compare(unseen(env, l), per_frame(env, l, "seen_frames")))
+            for env in grid.envs for l in LEARNERS if unseen(env, l) and per_frame(env, l, "seen_frames")]
+    verdict = verdict_of(general)
+    gap_reversed = sum(c.p_less is not None and c.p_less < ALPHA for _, c in gaps)
+    if verdict == "reproduced" and gap_reversed:
+        verdict = "not reproduced" if gap_reversed * 2 >= len(gaps) else "inconclusive"
     out.append(Verdict(
-        "The agents generalise to unseen test chunks", verdict_of(general),
-        f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env with chunks, of the mean step reward of the test episode "
-        "on the frames of the unseen test chunks (in no train chunk): each learner against the random agent on the same frames",
-        [_describe(l, c) for l, c in general] or ["- no test episode with unseen test chunks in the store"]))
+        "The agents generalise to unseen test chunks", verdict,
+        f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env with chunks, of the mean step reward of the test "
+        "episode on the frames of the unseen test chunks (in no train chunk): each learner against the random and the "
+        "intelligent agent on the same frames; and the generalisation gap, each learner's mean step reward on those "
+        "unseen frames against the frames its train chunks cover (a gap significant in at least half the learners "
+        "and envs makes the claim not reproduced, in fewer inconclusive)",
+        ([_describe(l, c) for l, c in general] or ["- no test episode with unseen test chunks in the store"])
+        + ["generalisation gap (unseen vs seen frames):"]
+        + ([_describe(l, c) for l, c in gaps] or ["- no test episode records its seen frames (stores before issue 16)"])))
     return out
 
 

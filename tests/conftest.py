@@ -53,3 +53,13 @@ def session_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
         Path(env).mkdir(parents=True, exist_ok=True)
         return Path(env)
     return tmp_path_factory.mktemp("videodrive-cache")
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """One torch thread for a module's tests (``pytestmark = pytest.mark.usefixtures("one_torch_thread")``):
+    batch-1 forward passes on a shared 2-core machine run far faster on one thread."""
+    from helpers.torch_threads import torch_threads
+
+    with torch_threads(1):
+        yield

@@ -16,7 +16,6 @@ import pytest
 import torch
 
 import videodrive.envs  # noqa: F401
-from helpers.torch_threads import torch_threads
 from videodrive.agents import make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout
@@ -29,10 +28,7 @@ OLD = {"prepared_maps": False}
 NEW = {"prepared_maps": True}
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_torch_thread():
-    with torch_threads(1):
-        yield
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

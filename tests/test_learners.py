@@ -12,7 +12,6 @@ import torch
 from gymnasium import spaces
 
 import videodrive.envs  # noqa: F401
-from helpers.torch_threads import torch_threads
 from videodrive.agents import AGENTS, load_agent, make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout, resolve_device
@@ -32,11 +31,7 @@ LEARNERS = tuple(paper_learners())
 SB3 = tuple(n for n in AGENTS if AGENTS[n].learns and not AGENTS[n].paper_learner)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_torch_thread():
-    """Batch-1 forward passes on a shared 2-core machine run far faster on one thread."""
-    with torch_threads(1):
-        yield
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
