@@ -306,11 +306,11 @@ def labelled_sheet(tiles: list[tuple[np.ndarray, str, list[np.ndarray], list[np.
             for lane in lanes:
                 pts = np.array([[mdp.lane_x_at_row(lane, yy), yy] for yy in np.linspace(float(lane[:, 1].min()), h - 1.0, 24)])
                 cv2.polylines(vis, [pts.astype(np.int32)], False, colour, 3)
-            cv2.putText(vis, f"{title}: {what}", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2, cv2.LINE_AA)
-            pair.append(cv2.resize(vis, (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+            cv2.putText(vis, f"{title}: {what}", (10, 40), cv2.FONT_HERSHEY_SIMPLEX, 1.2, (255, 255, 255), 3, cv2.LINE_AA)
+            pair.append(cv2.resize(vis, (w // 4, h // 4), interpolation=cv2.INTER_AREA))
         rows.append(np.hstack(pair))
     out.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out), np.vstack(rows))
+    cv2.imwrite(str(out), np.vstack(rows), [cv2.IMWRITE_PNG_COMPRESSION, 9])
     return out
 
 
