@@ -65,7 +65,7 @@ def minibatches(n: int, size: int) -> Iterator[slice]:
 class Rollout:
     """One played episode: per step the observation, env-form action and reward."""
 
-    maps: np.ndarray  # (T, C, H, W) uint8
+    maps: np.ndarray | torch.Tensor  # (T, C, H, W): the uint8 maps, or (``prepared``) what prepare_maps made of them
     scalars: np.ndarray  # (T, 6) float32
     actions: np.ndarray  # (T, 2) int64: (speed, angle index)
     rewards: np.ndarray  # (T,) float32
@@ -74,20 +74,24 @@ class Rollout:
     last_scalars: np.ndarray
     termination: str | None
     frames: int
+    prepared: bool = False  # ``maps`` were prepared at play time (and are not prepared again)
 
     @classmethod
-    def from_episode(cls, episode: Episode) -> Rollout:
-        """The rollout of an episode played with ``record=True``."""
+    def from_episode(cls, episode: Episode, prepared_maps: torch.Tensor | None = None) -> Rollout:
+        """The rollout of an episode played with ``record=True``; ``prepared_maps``: its maps as the networks
+        were given them while playing, kept instead of the raw maps."""
         obs = episode.observations
+        maps = prepared_maps if prepared_maps is not None else np.stack([o["map"] for o in obs[:-1]])
         return cls(
-            np.stack([o["map"] for o in obs[:-1]]), np.stack([o["scalars"] for o in obs[:-1]]).astype(np.float32),
+            maps, np.stack([o["scalars"] for o in obs[:-1]]).astype(np.float32),
             np.stack(episode.actions).astype(np.int64), np.asarray(episode.rewards, dtype=np.float32),
             episode.terminated, obs[-1]["map"], obs[-1]["scalars"], episode.termination, episode.frames,
+            prepared_maps is not None,
         )
 
 
 def rollout_state(r: Rollout) -> dict[str, Any]:
-    """A rollout as checkpoint-safe values (arrays as tensors)."""
+    """A rollout as checkpoint-safe values (arrays as tensors; prepared maps are a tensor already)."""
     return {k: torch.from_numpy(np.ascontiguousarray(v)) if isinstance(v, np.ndarray) else v for k, v in vars(r).items()}
 
 
@@ -96,12 +100,17 @@ def rollout_from_state(state: dict[str, Any]) -> Rollout:
     return Rollout(**{k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in state.items()})
 
 
+
 def stack_rollouts(rollouts: list[Rollout], device: torch.device, prepare_pool: int | None = None) -> dict[str, torch.Tensor]:
-    """The steps of several episodes as tensors on ``device``: maps, scalars, actions, rewards; the maps through
-    :func:`~videodrive.agents.network.prepare_maps` when ``prepare_pool`` is given."""
-    maps = torch.as_tensor(np.concatenate([r.maps for r in rollouts]), device=device)
+    """The steps of several episodes as tensors on ``device``: maps, scalars, actions, rewards; raw maps through
+    :func:`~videodrive.agents.network.prepare_maps` when ``prepare_pool`` is given (prepared ones as they are)."""
+
+    def maps_of(r: Rollout) -> torch.Tensor:
+        maps = torch.as_tensor(r.maps, device=device)
+        return maps if r.prepared or prepare_pool is None else prepare_maps(maps, prepare_pool)
+
     return {
-        "maps": maps if prepare_pool is None else prepare_maps(maps, prepare_pool),
+        "maps": torch.cat([maps_of(r) for r in rollouts]),
         "scalars": torch.as_tensor(np.concatenate([r.scalars for r in rollouts]), device=device),
         "actions": torch.as_tensor(np.concatenate([r.actions for r in rollouts]), device=device),
         "rewards": torch.as_tensor(np.concatenate([r.rewards for r in rollouts]), device=device),

@@ -51,6 +51,7 @@ class PolicyGradient(Learner):
     def build(self) -> None:
         self.policy = ActorSet(self.map_shape, self.n_speeds, self.n_angles, self.factored, self.config.network)
         self.batch: list[Rollout] = []
+        self._played_maps: dict[int, torch.Tensor] = {}  # id(obs["map"]) → that map as the actors were given it
 
     def modules(self):
         return dict(self.policy.actors.items())
@@ -61,6 +62,8 @@ class PolicyGradient(Learner):
 
     def act_batch(self, observations) -> list[np.ndarray]:
         maps, scalars = self.tensors(observations)
+        if self.prepared:  # kept for the update, which then prepares nothing again
+            self._played_maps.update((id(obs["map"]), m) for obs, m in zip(observations, maps))
         return list(self.policy.act(maps, scalars, False, self.generator, self.prepared).numpy())
 
     def round_size(self, budget) -> int:
@@ -70,11 +73,14 @@ class PolicyGradient(Learner):
         return max(1, min(self.config.episodes_per_update - len(self.batch), budget.episodes - self.episodes_done))
 
     def end_episode(self, episode: Episode) -> None:
-        self.batch.append(Rollout.from_episode(episode))
+        played = [self._played_maps.pop(id(obs["map"]), None) for obs in episode.observations[:-1]]
+        prepared = torch.stack(played) if self.prepared and played and all(m is not None for m in played) else None
+        self.batch.append(Rollout.from_episode(episode, prepared))
         if len(self.batch) >= self.config.episodes_per_update:
             self.flush()
 
     def flush(self) -> None:
+        self._played_maps.clear()  # maps of episodes a stopped round played and nobody keeps
         if self.batch:
             self.update(self.batch)
             self.batch = []

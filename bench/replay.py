@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from videodrive.bench.env_specs import parse_env_spec
 from videodrive.bench.web_video import WebVideoWriter
 
 #: Keys of the stored env config that the replay sets itself (test mode, this machine's cache).
@@ -94,7 +95,7 @@ def data_folder() -> Path | None:
 def clip_source(env_spec: str, data: Path | None) -> str | None:
     """The video a stored ``env_spec`` plays on this machine: ``synthetic:<scenario>`` as it is, a path where it
     is or in the data folder, else None (the clip is not here)."""
-    return env_spec if env_spec.startswith("synthetic:") else locate(env_spec, data)
+    return env_spec if parse_env_spec(env_spec).kind == "synthetic" else locate(env_spec, data)
 
 
 def stored_actions(test: dict[str, Any]) -> list[tuple[int, int]]:

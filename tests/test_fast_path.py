@@ -118,3 +118,16 @@ def test_batched_play_runs_on_a_simulator_adapter():
     agent = make_agent("pg-ma", sim, seed=0, preset="fast", episodes_per_update=3).learn(total_episodes=3)
     assert agent.updates_done == 1 and len(agent._env_copies) == 2
     assert all(r.length >= 1 for r in agent.training_records)
+
+
+def test_the_maps_played_are_the_maps_the_update_trains_on(env):
+    """The prepared maps kept from play time equal the raw maps prepared again, bit for bit."""
+    from videodrive.agents.learner import stack_rollouts
+
+    agent = make_agent("pg-ma", env, seed=2, preset="fast")
+    episode = play_episodes([env], agent.act_batch, [episode_seed(2, 0)], record=True)[0]
+    agent.end_episode(episode)
+    kept = agent.batch[-1]
+    assert kept.prepared and not agent._played_maps  # every acted-on map was taken into the rollout
+    again = stack_rollouts([Rollout.from_episode(episode)], agent.device, FAST_NETWORK.pool_input)["maps"]
+    assert torch.equal(stack_rollouts([kept], agent.device)["maps"], again)
