@@ -12,7 +12,9 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from videodrive.envs.config_rules import Rule, check, integer, non_negative, number, of_type, one_of, optional, unit_interval
+from videodrive.envs.config_rules import (
+    Rule, check, integer, mapping_of, non_negative, number, of_type, one_of, optional, sequence_of, unit_interval,
+)
 from videodrive.envs.errors import ConfigError
 
 #: Every key VideoDrive-v0 understands, its default, and what it means.
@@ -43,6 +45,10 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "max_chunks": None,  # keep at most this many chunks (None: all)
     "test_fraction": 0.2,  # share of chunks labelled test (seeded split)
     "split_seed": 0,  # seed of the train/test split of the chunks
+    # a collection of clips (video=[...] or a folder; docs/design.md#chunks)
+    "split": "chunk",  # "chunk": each clip's chunks split as above; "clip": the clips in test_clips held out whole
+    "test_clips": None,  # with split="clip": the clips (names or paths) held out for test
+    "clip_weights": None,  # None: a training reset draws uniformly over all training chunks; {clip: weight}: a clip by weight (unnamed clips weigh 1), then one of its chunks
     # perception
     "perception": "auto",  # "auto": an existing cache of the video, else the model-free one (Hough lanes); or a config dict
     "cache_dir": None,  # perception cache directory (None: $VIDEODRIVE_CACHE_DIR or ~/.cache/videodrive)
@@ -55,6 +61,7 @@ DEFAULT_AGENT_HEIGHT: float = DEFAULT_CONFIG["agent_height"]
 
 MOTIONS = ("consistent", "paper")
 MODES = ("train", "test")
+SPLITS = ("chunk", "clip")
 
 
 def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -94,8 +101,20 @@ def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "perception": of_type((str, Mapping), "'auto' or a perception config dict",
                               lambda v: v == "auto" or isinstance(v, Mapping)),
         "cache_dir": optional(of_type((str, os.PathLike), "a directory path")),
+        "split": one_of(SPLITS),
+        "test_clips": optional(sequence_of((list, tuple), of_type((str, os.PathLike), "a clip name or path"),
+                                           lambda v: len(v) > 0, "a non-empty list of clip names or paths")),
+        "clip_weights": optional(mapping_of(of_type(str, "a clip name"), non_negative(),
+                                            "a dict {clip name: weight ≥ 0}")),
     }
 
 
 def _validate(c: dict[str, Any]) -> None:
     check(_rules(c), c, "config ")
+    if c["split"] == "clip" and c["test_clips"] is None:
+        raise ConfigError("config split='clip' needs test_clips=[clip, …]: the clips held out for test")
+    if c["split"] == "chunk" and c["test_clips"] is not None:
+        raise ConfigError(
+            "config test_clips is only read with split='clip' (split='chunk' splits every clip's chunks); "
+            "pass split='clip' to hold those clips out"
+        )

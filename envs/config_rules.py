@@ -92,3 +92,8 @@ def optional(rule: Rule) -> Rule:
 def sequence_of(types: tuple[type, ...], item: Rule, ok: Callable[[Any], bool], must: str) -> Rule:
     """A sequence of ``types`` whose every item ``item`` accepts and which as a whole passes ``ok``."""
     return Rule(types, lambda v: all(item.accepts(x) for x in v) and ok(v), must)
+
+
+def mapping_of(key: Rule, value: Rule, must: str) -> Rule:
+    """A mapping whose every key ``key`` accepts and every value ``value`` accepts."""
+    return Rule((Mapping,), lambda v: all(key.accepts(k) and value.accepts(x) for k, x in v.items()), must)

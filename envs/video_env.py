@@ -15,20 +15,22 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from videodrive.envs import layout, mdp
-from videodrive.envs.chunks import make_chunks, split_chunks
+from videodrive.envs import collection, layout, mdp
+from videodrive.envs.collection import ClipTables
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
 from videodrive.envs.errors import ActionError, ResetNeeded
 from videodrive.envs.sources import open_source
 
 
 class VideoDriveEnv(gym.Env):
-    """A driving MDP made from one video (or a built-in synthetic clip).
+    """A driving MDP made from one video (or a built-in synthetic clip), or from a collection of them.
 
     Made with ``gymnasium.make("videodrive/VideoDrive-v0", video=..., **config)``
     where ``video`` is a video path (its perception cache is opened, or built)
     or ``"synthetic:<scenario>"``, and ``config`` keys are those of
-    :data:`~videodrive.envs.config.DEFAULT_CONFIG`.
+    :data:`~videodrive.envs.config.DEFAULT_CONFIG`. ``video`` may also be a list of
+    them or a folder of videos: one env over every clip's chunks
+    (:mod:`videodrive.envs.collection`; keys ``split``, ``test_clips``, ``clip_weights``).
 
     * action: ``MultiDiscrete([f_max + 1, 17])`` — speed f and angle index
       (θ = 10°·(index + 1)), see :mod:`videodrive.envs.layout`;
@@ -36,12 +38,15 @@ class VideoDriveEnv(gym.Env):
       is a fresh copy of the cached frame maps;
     * ``info``: ``M``, ``M_prime``, ``theta_lane``, ``l_lane``, ``r_lane``,
       ``l_prime`` (the lane centre l′), ``x``, ``f``, ``theta``, ``frame``,
-      ``chunk`` and ``termination`` (None, "collision", "off_road", "rest" or
-      "end_of_chunk").
+      ``chunk``, ``clip`` (the clip's name: the file's stem or the synthetic spec)
+      and ``termination`` (None, "collision", "off_road", "rest" or "end_of_chunk").
 
     ``mode="train"`` resets to a random train chunk with a random x within the
     lanes and a random angle; ``mode="test"`` plays the whole video from f = 0,
-    θ = 90°, x = (l_lane + r_lane)/2. ``reset(options={"chunk": k})`` picks chunk k.
+    θ = 90°, x = (l_lane + r_lane)/2 — in a collection the first of
+    :attr:`test_clips`. ``reset(options={"chunk": k})`` picks chunk k (an index into
+    :attr:`chunks`, every clip's chunks end to end); ``reset(options={"clip": name})``
+    plays that clip whole, initialised as the mode says.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -60,22 +65,29 @@ class VideoDriveEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']}")
 
-        self.cache = open_source(video, c["perception"], w=c["w"], cache_dir=c["cache_dir"])
+        clips = collection.resolve_clips(video)  # a folder, a list, or one clip: all checked before perception
+        held_out, self._clip_p = collection.config_of(clips, c)
+        if collection.is_collection(video):
+            collection.probe_clips(clips)
+        self.clip_names: list[str] = [clip.name for clip in clips]
         self.w: int = c["w"]
         self.f_max: int = c["f_max"]
-        self.n_frames = self.cache.n_frames
         self.y_agent = mdp.agent_row(self.w, c["agent_height"])
-        self._maps = self.cache.maps
-        self._boxes = self.cache.all_boxes()
-        self._lanes = self.cache.lane_table(self.y_agent)
-        self._theta_lane = self._lanes.theta.tolist()
-        self._left = self._lanes.left.tolist()
-        self._right = self._lanes.right.tolist()
+        self._clips = [
+            ClipTables.of(open_source(clip.source, c["perception"], w=c["w"], cache_dir=c["cache_dir"]), self.y_agent)
+            for clip in clips
+        ]
         self._move = mdp.MOTIONS[c["motion"]]
         self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
 
-        self.chunks = make_chunks(self.n_frames, c["chunk_size"], c["chunk_stride"], c["max_chunks"])
-        self.train_chunks, self.test_chunks = split_chunks(len(self.chunks), c["test_fraction"], c["split_seed"])
+        self._index = collection.chunk_index(
+            [t.cache.n_frames for t in self._clips], c["chunk_size"], c["chunk_stride"], c["max_chunks"],
+            c["split"], c["test_fraction"], c["split_seed"], held_out,
+        )
+        self.chunks, self.train_chunks, self.test_chunks = self._index.chunks, self._index.train, self._index.test
+        #: The clips ``mode="test"`` plays whole: the held-out ones (split="clip"), else every clip.
+        self.test_clips: list[str] = [self.clip_names[i] for i in held_out] if held_out else list(self.clip_names)
+        self._bind(self.clip_names.index(self.test_clips[0]) if c["mode"] == "test" else 0)
 
         self.action_space = layout.action_space(self.f_max + 1)
         self.observation_space = layout.observation_space(self.w, self.w)
@@ -96,15 +108,22 @@ class VideoDriveEnv(gym.Env):
         super().reset(seed=seed)
         options = options or {}
         self.cache.release(*self._episode_span)  # keep only the chunk being played resident
-        if self.config["mode"] == "test" and "chunk" not in options:
-            self._chunk, (start, stop) = None, (0, self.n_frames)
-        else:
-            k = options.get("chunk")
-            if k is None:
-                k = self.train_chunks[int(self.np_random.integers(len(self.train_chunks)))]
+        k = options.get("chunk")
+        if k is not None:
             if not 0 <= k < len(self.chunks):
                 raise ValueError(f"options['chunk']={k} is out of range; this video has {len(self.chunks)} chunks")
-            self._chunk, (start, stop) = int(k), self.chunks[k]
+            clip, (start, stop) = self._index.clip_of[k], self.chunks[k]
+        elif "clip" in options:
+            clip, k = collection.clip_indices(self.clip_names, [options["clip"]], "options['clip']")[0], None
+        elif self.config["mode"] == "test":
+            clip = self.clip_names.index(self.test_clips[0])
+        else:
+            k = collection.draw_train_chunk(self.np_random, self._index, self._clip_p)
+            clip, (start, stop) = self._index.clip_of[k], self.chunks[k]
+        self._bind(clip)
+        if k is None:
+            start, stop = 0, self.n_frames
+        self._chunk = None if k is None else int(k)
         left, right = self._left[start], self._right[start]
         if self.config["mode"] == "test":
             x, theta = 0.5 * (left + right), 90.0
@@ -159,6 +178,9 @@ class VideoDriveEnv(gym.Env):
             return None
         from videodrive.envs.render import StateRenderer
 
+        if self._renderer is not None and self._renderer.cache is not self.cache:  # a collection moved to another clip
+            self._renderer.close()
+            self._renderer = None
         if self._renderer is None:
             self._renderer = StateRenderer(self.cache, self.config)
         return self._renderer.draw(self._frame, self._x, self.y_agent, self._f, self._theta, self._theta_lane[self._frame])
@@ -181,6 +203,13 @@ class VideoDriveEnv(gym.Env):
         return new
 
     # -------------------------------------------------------------- helpers
+    def _bind(self, clip: int) -> None:
+        """Play clip ``clip``: its cache and tables become the ones the hot path reads."""
+        t = self._clips[clip]
+        self._clip, self.cache, self.n_frames = clip, t.cache, t.cache.n_frames
+        self._maps, self._boxes, self._lanes = t.cache.maps, t.boxes, t.lanes
+        self._theta_lane, self._left, self._right = t.theta_lane, t.left, t.right
+
     def _parse_action(self, action) -> tuple[int, int]:
         try:
             f, a = action
@@ -220,6 +249,7 @@ class VideoDriveEnv(gym.Env):
             "theta": self._theta,
             "frame": i,
             "chunk": self._chunk,
+            "clip": self.clip_names[self._clip],
             "termination": reason,
         }
 
