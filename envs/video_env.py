@@ -85,6 +85,8 @@ class VideoDriveEnv(gym.Env):
             c["split"], c["test_fraction"], c["split_seed"], held_out,
         )
         self.chunks, self.train_chunks, self.test_chunks = self._index.chunks, self._index.train, self._index.test
+        #: The clip (an index into :attr:`clip_names`) each of :attr:`chunks` is of.
+        self.chunk_clip: list[int] = self._index.clip_of
         #: The clips ``mode="test"`` plays whole: the held-out ones (split="clip"), else every clip.
         self.test_clips: list[str] = [self.clip_names[i] for i in held_out] if held_out else list(self.clip_names)
         self._bind(self.clip_names.index(self.test_clips[0]) if c["mode"] == "test" else 0)

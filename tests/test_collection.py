@@ -93,24 +93,30 @@ def test_a_one_clip_list_plays_the_same_episodes_as_the_single_clip_env(clips):
     assert trajectory(make([video], cache)) == trajectory(make(video, cache))
 
 
-def test_training_resets_visit_every_clip_in_proportion_to_its_chunks(clips):
-    env = make(str(clips[0]), clips[1])
+def assert_visits_in_proportion(env: gym.Env, steps: int = 10_000) -> None:
+    """Over ``steps`` random steps, each clip starts a share of the episodes within 20 % of its share of the
+    training chunks, and no frame lies past its clip's end."""
     u = env.unwrapped
-    train_of = Counter(u.clip_names[u._index.clip_of[k]] for k in u.train_chunks)
+    train_of = Counter(u.clip_names[u.chunk_clip[k]] for k in u.train_chunks)
+    frames = {name: t.cache.n_frames for name, t in zip(u.clip_names, u._clips)}
     visits: Counter[str] = Counter()
     _, info = env.reset(seed=0)
     visits[info["clip"]] += 1
     rng = np.random.default_rng(0)
-    for a in rng.integers([0, 0], [6, 17], size=(10_000, 2)):
+    for a in rng.integers([0, 0], [6, 17], size=(steps, 2)):
         _, _, te, tr, info = env.step(a)
-        assert info["frame"] < LENGTHS[info["clip"]]
+        assert info["frame"] < frames[info["clip"]]
         if te or tr:
             _, info = env.reset()
             visits[info["clip"]] += 1
     episodes = sum(visits.values())
-    for name in LENGTHS:
+    for name in u.clip_names:
         expected = episodes * train_of[name] / len(u.train_chunks)
         assert abs(visits[name] - expected) <= 0.2 * expected, (name, visits, expected)
+
+
+def test_training_resets_visit_every_clip_in_proportion_to_its_chunks(clips):
+    assert_visits_in_proportion(make(str(clips[0]), clips[1]))
 
 
 def test_clip_weights_draw_a_clip_by_weight_then_one_of_its_chunks(clips):
@@ -271,3 +277,16 @@ def test_render_draws_the_clip_being_played(clips):
     env.reset(options={"clip": "b"})
     second = env.render()
     assert first.shape == second.shape and env._renderer.cache is env._clips[1].cache
+
+
+@pytest.mark.slow
+@pytest.mark.shared
+def test_the_seven_shared_clips_as_one_env(shared_data, session_cache):
+    """Perceives every shared clip that has no cache yet in ``session_cache`` (minutes each on a loaded machine)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PerceptionWarning)
+        env = gym.make(VIDEO_DRIVE_ID, video=str(shared_data / "videos"), cache_dir=session_cache)
+    assert len(env.unwrapped.clip_names) == 7
+    gym_check_env(env.unwrapped)
+    sb3_check_env(env.unwrapped)
+    assert_visits_in_proportion(env)
