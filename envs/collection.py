@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +73,14 @@ class ChunkIndex:
     def of_clip(self, clip: int) -> list[int]:
         """The indices of clip ``clip``'s chunks."""
         return [k for k, c in enumerate(self.clip_of) if c == clip]
+
+    @cached_property
+    def train_of_clip(self) -> dict[int, list[int]]:
+        """Each clip's training chunks (clips with none left out), computed once."""
+        out: dict[int, list[int]] = {}
+        for k in self.train:
+            out.setdefault(self.clip_of[k], []).append(k)
+        return out
 
 
 def is_collection(video: VideoSpec) -> bool:
@@ -220,8 +229,7 @@ def draw_train_chunk(rng: np.random.Generator, index: ChunkIndex, clip_p: np.nda
     probabilities ``clip_p`` and then one of its training chunks uniformly."""
     if clip_p is None:
         return index.train[int(rng.integers(len(index.train)))]
-    clip = int(rng.choice(len(clip_p), p=clip_p))
-    own = [k for k in index.train if index.clip_of[k] == clip]
+    own = index.train_of_clip[int(rng.choice(len(clip_p), p=clip_p))]
     return own[int(rng.integers(len(own)))]
 
 
