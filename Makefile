@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report test test-slow benchmarks clean
+.PHONY: install bench report paper-fast test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,11 @@ bench: install
 ## report: regenerate reports/ from the committed result store without running anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports
+
+## paper-fast: the paper's 1500 episodes on the fast preset (hours): resumes results/paper-fast, so run it in slices
+## (stop it at any point; commit the finished runs, and its reports/paper-fast/ only once the grid is complete)
+paper-fast: install
+	$(BIN)/videodrive bench --profile paper-fast --workers $(WORKERS) --resume --results results/paper-fast --reports reports/paper-fast
 
 ## test: the test suite (long runs and benchmarks skipped)
 test: install

@@ -7,7 +7,15 @@
   channels; 56² flattens to 16·11·11 = 1936), one fully connected layer of 64
   instead of 2000 → 500, 32 features (the scalar attention unchanged); and a
   learning rate of 1e-3 so that a few hundred episodes show learning. It
-  takes maps of w ≥ 64.
+  takes maps of w ≥ 64. Kept by measurement (issue 16): on the learning check
+  (tests/test_learning.py's setting: synthetic:straight-day, w = 96, one torch
+  thread, its episode budgets; random's mean 0.43), seeds 0 / 1, the last-50 means
+  were pg-ma 4.0 / 10.1, pg-sa 1.8 / 1.3, a2c-ma 13.5 / 13.3, a2c-sa 23.0 / 12.7,
+  dueling-dqn-sa 8.6 / 9.1; with the cheaper (4, 8) channels, FC 32: pg-ma
+  0.9 / 3.0, pg-sa 2.0 / 1.3, a2c-ma 10.0 / 9.7, a2c-sa 7.9 / 8.0, dueling-dqn-sa
+  10.3 / 9.1 — worse for three of the five learners, so the cheaper network is
+  not the preset. A smaller input pool is not open to it: pool 8 leaves a 96² map
+  too small for two conv blocks.
 * ``tuned``: ``paper`` with lr 1e-4 for the paper's learners (the SB3
   references keep their SB3 learning rates). Measured on
   synthetic:straight-day at w = 224 (pg-ma, seed 0): with ``paper`` the mean

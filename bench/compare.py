@@ -27,7 +27,8 @@ import numpy as np
 
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
-from videodrive.bench.tables import DISPLAY_NAMES, Grid, RunData
+from videodrive.agents import AGENTS, display_name
+from videodrive.bench.tables import Grid, RunData
 
 #: config.json fields (dotted, fnmatch patterns) that differ between checkouts and machines without changing what a
 #: run computes: the git revision, the package versions (listed, since they can move floats), the paths of the
@@ -92,7 +93,7 @@ class RunPair:
 
     @property
     def label(self) -> str:
-        return f"{env_label(self.a.key.env)} × {DISPLAY_NAMES.get(self.a.key.agent, self.a.key.agent)} seed {self.a.key.seed}"
+        return f"{env_label(self.a.key.env)} × {display_name(self.a.key.agent)} seed {self.a.key.seed}"
 
     @property
     def same_episodes(self) -> int:
@@ -168,7 +169,7 @@ def compare_grids(a: Grid, b: Grid, names: tuple[str, str] = ("A", "B")) -> Comp
             [runs_b[k] for k in sorted(runs_b.keys() - runs_a.keys())])
     pair_of = {(p.a.key.env, p.a.key.agent, p.a.key.seed): p for p in pairs}
     envs = list(dict.fromkeys(a.envs + b.envs))
-    agents = [x for x in DISPLAY_NAMES if x in a.agents or x in b.agents]
+    agents = [x for x in AGENTS if x in a.agents or x in b.agents]
     agents += sorted((set(a.agents) | set(b.agents)) - set(agents))
 
     def test_rewards(grid: Grid, env: str, agent: str) -> list[float]:
@@ -248,7 +249,7 @@ def markdown(c: Comparison) -> str:
              f"{len(c.only[1])} only in B.", ""]
     for table in ("Table 1", "Table 2"):
         lines += [f"## {table}", "", "| env | agent | A | B | verdict |", "|---|---|---|---|---|"]
-        lines += [f"| {env_label(x.env)} | {DISPLAY_NAMES.get(x.agent, x.agent)} | {x.a or '—'} | {x.b or '—'} | "
+        lines += [f"| {env_label(x.env)} | {display_name(x.agent)} | {x.a or '—'} | {x.b or '—'} | "
                   f"{x.verdict if x.verdict in AGREEING else f'**{x.verdict}**'} |" for x in c.cells if x.table == table]
         lines.append("")
     lines += ["## Runs that differ in config", "", *_field_table(differing, len(c.pairs), c.names)]

@@ -29,18 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from videodrive.agents import IntelligentAgent
+from videodrive.agents import IntelligentAgent, display_name
 from videodrive.bench.store import ResultStore, slug
-from videodrive.bench.tables import BASELINES, DISPLAY_NAMES, MISSING, Grid, RunData, claims, env_label, plot_learning_curves
+from videodrive.bench.tables import BASELINES, MISSING, Grid, RunData, claims, env_label, plot_learning_curves
 
 #: The subfolder of the reports directory that holds the page's media.
 MEDIA = "media"
 #: File-name prefixes of what this module writes into ``media/`` (anything else there is left alone).
 MEDIA_PREFIXES = ("curves-", "replay-")
-
-
-def display(agent: str) -> str:
-    return DISPLAY_NAMES.get(agent, agent)
 
 
 # ---------------------------------------------------------------- tables
@@ -93,7 +89,7 @@ def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: 
     for env in grid.envs:
         cells = []
         for agent in grid.agents:
-            rec = records.get((env_label(env), display(agent)))
+            rec = records.get((env_label(env), display_name(agent)))
             mean, std, iqm = number(rec, "mean"), number(rec, "std"), number(rec, "iqm")
             if mean is None or std is None:
                 cells.append(Cell([MISSING]))
@@ -110,7 +106,7 @@ def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: 
                              if r.test and "video_frames" in r.test})
             head.append(Cell(["/".join(map(str, counts)) or "n/a"], float(counts[-1]) if counts else None))
         rows.append(head + cells)
-    columns = ["env"] + (["frames"] if frames else []) + [display(a) for a in grid.agents]
+    columns = ["env"] + (["frames"] if frames else []) + [display_name(a) for a in grid.agents]
     return TableView(key, title, intro, columns, rows)
 
 
@@ -261,10 +257,10 @@ def clip_views(grid: Grid, out: Path, cache_dir: str | os.PathLike[str] | None =
         for agent, what in ((learner, "best learner"), (IntelligentAgent.name, "intelligent agent")):
             tested = [r for r in grid.finished(env, agent) if r.test] if agent else []
             if not tested:
-                view.sides.append(Side(f"{what}: {display(agent) if agent else 'none'}",
+                view.sides.append(Side(f"{what}: {display_name(agent) if agent else 'none'}",
                                        note=f"No finished test episode of the {what} on this env.", ok=False))
                 continue
-            view.sides.append(replay_side(median_run(tested), f"{display(agent)} ({what})", out, cache_dir, data))
+            view.sides.append(replay_side(median_run(tested), f"{display_name(agent)} ({what})", out, cache_dir, data))
         views.append(view)
     return views
 

@@ -32,11 +32,9 @@ from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
 from videodrive.bench.store import NO_PRESET, ResultStore, Run, RunKey
 
-#: Column order and display names of the agents: the registry's order, each class's ``display_name``.
-DISPLAY_NAMES: dict[str, str] = {name: display_name(name) for name in AGENTS}
-#: The paper's learners (their classes say so) and their (MA, SA) pairs.
-LEARNERS = tuple(paper_learners())
-MA_SA_PAIRS = ma_sa_pairs()
+# Agent columns come in the registry's order under each class's ``display_name``; the paper's learners and their
+# (MA, SA) pairs are what their classes say (videodrive.agents: display_name, paper_learners, ma_sa_pairs), asked
+# when a report is made, so an agent registered after this import is in it too.
 #: The paper's two baselines, which the learners are compared with.
 BASELINES = (RandomAgent.name, IntelligentAgent.name)
 #: A claim's test is significant below this p-value.
@@ -87,7 +85,7 @@ class Grid:
         rank = {e: i for i, e in enumerate(dict.fromkeys(order))}
         self.envs = sorted(dict.fromkeys(r.key.env for r in self.runs), key=lambda e: (rank.get(e, len(rank)), e))
         present = {r.key.agent for r in self.runs}
-        self.agents = [a for a in DISPLAY_NAMES if a in present] + sorted(present - set(DISPLAY_NAMES))
+        self.agents = [a for a in AGENTS if a in present] + sorted(a for a in present if a not in AGENTS)
 
     def finished(self, env: str, agent: str) -> list[RunData]:
         return sorted((r for r in self.runs if r.key.env == env and r.key.agent == agent and r.status == "finished"),
@@ -199,7 +197,7 @@ def write_table(out: Path, name: str, title: str, intro: str, columns: list[str]
 
 # ---------------------------------------------------------------------- tables
 def table1(grid: Grid, out: Path) -> list[Path]:
-    columns = ["env"] + [DISPLAY_NAMES.get(a, a) for a in grid.agents]
+    columns = ["env"] + [display_name(a) for a in grid.agents]
     rows, records = [], []
     for env in grid.envs:
         row = [env_label(env)]
@@ -207,12 +205,12 @@ def table1(grid: Grid, out: Path) -> list[Path]:
             runs = [r.rewards for r in grid.finished(env, agent) if r.rewards]
             if not runs:
                 row.append(MISSING)
-                records.append({"env": env_label(env), "agent": DISPLAY_NAMES.get(agent, agent), "seeds": 0})
+                records.append({"env": env_label(env), "agent": display_name(agent), "seeds": 0})
                 continue
             s = stats.summarise_cell(runs, grid.window)
             ci = f" [{_num(s.low)}, {_num(s.high)}]" if s.low is not None else ""
             row.append(f"{s.mean:.2f} ± {s.std:.2f}<br>IQM {s.iqm:.2f}{ci}")
-            records.append({"env": env_label(env), "agent": DISPLAY_NAMES.get(agent, agent), "seeds": s.seeds,
+            records.append({"env": env_label(env), "agent": display_name(agent), "seeds": s.seeds,
                             "episodes": s.episodes, "mean": s.mean, "std": s.std, "iqm": s.iqm,
                             "iqm_ci_low": s.low, "iqm_ci_high": s.high})
         rows.append(row)
@@ -224,7 +222,7 @@ def table1(grid: Grid, out: Path) -> list[Path]:
 
 
 def table2(grid: Grid, out: Path) -> list[Path]:
-    columns = ["env", "frames"] + [DISPLAY_NAMES.get(a, a) for a in grid.agents]
+    columns = ["env", "frames"] + [display_name(a) for a in grid.agents]
     rows, records = [], []
     for env in grid.envs:
         frames = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
@@ -237,7 +235,7 @@ def table2(grid: Grid, out: Path) -> list[Path]:
                 continue
             std = float(np.std(totals, ddof=1)) if len(totals) > 1 else 0.0
             row.append(f"{np.mean(totals):.2f} ± {std:.2f}")
-            records.append({"env": env_label(env), "agent": DISPLAY_NAMES.get(agent, agent), "seeds": len(totals),
+            records.append({"env": env_label(env), "agent": display_name(agent), "seeds": len(totals),
                             "video_frames": frames[0] if frames else None,
                             "test_frames": " ".join(str(int(r.test["frames"])) for r in grid.finished(env, agent) if r.test),
                             "mean": float(np.mean(totals)), "std": std,
@@ -285,13 +283,13 @@ def plot_learning_curves(ax, grid: Grid, env: str, styles: dict[str, tuple[Any, 
         band = seed_band([r.rewards for r in grid.finished(env, agent) if r.rewards], grid.window)
         if band is None:
             continue
-        ax.plot(band.episodes, band.mean, color=colour, ls=style, lw=1.4, label=f"{DISPLAY_NAMES.get(agent, agent)} ({band.seeds})")
+        ax.plot(band.episodes, band.mean, color=colour, ls=style, lw=1.4, label=f"{display_name(agent)} ({band.seeds})")
         if band.seeds > 1:
             ax.fill_between(band.episodes, band.low, band.high, color=colour, alpha=band_alpha if style == "-" else band_alpha / 2, lw=0)
     for agent, (colour, style) in BASELINE_STYLES.items():
         means = grid.per_seed_auc(env, agent)
         if means:
-            ax.axhline(float(np.mean(means)), color=colour, ls=style, lw=1.1, label=f"{DISPLAY_NAMES.get(agent, agent)} mean")
+            ax.axhline(float(np.mean(means)), color=colour, ls=style, lw=1.1, label=f"{display_name(agent)} mean")
     ax.set_title(env_label(env))
     ax.set_xlabel("episode")
     ax.set_ylabel(f"reward, rolling mean of {grid.window}")
@@ -304,7 +302,7 @@ def figure5(grid: Grid, out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     colours = ("tab:blue", "tab:red", "tab:green", "tab:purple")
-    styles = {agent: (colour, style) for (ma, sa), colour in zip(MA_SA_PAIRS, colours) for agent, style in ((ma, "-"), (sa, "--"))}
+    styles = {agent: (colour, style) for (ma, sa), colour in zip(ma_sa_pairs(), colours) for agent, style in ((ma, "-"), (sa, "--"))}
     n = max(1, len(grid.envs))
     cols = min(3, n)
     rows = math.ceil(n / cols)
@@ -366,7 +364,7 @@ def _pairwise(grid: Grid, pairs: Iterable[tuple[str, str]], score) -> list[tuple
         for a, b in pairs:
             sa, sb = score(env, a), score(env, b)
             if sa and sb:
-                out.append((f"{env_label(env)}: {DISPLAY_NAMES.get(a, a)} vs {DISPLAY_NAMES.get(b, b)}", stats.compare(sa, sb)))
+                out.append((f"{env_label(env)}: {display_name(a)} vs {display_name(b)}", stats.compare(sa, sb)))
     return out
 
 
@@ -382,8 +380,9 @@ def claims(grid: Grid) -> list[Verdict]:
     window = grid.window
     final, auc = grid.per_seed_final, grid.per_seed_auc
     out = []
-    better = _pairwise(grid, MA_SA_PAIRS, final)
-    faster = _pairwise(grid, MA_SA_PAIRS, auc)
+    pairs, learners = ma_sa_pairs(), paper_learners()
+    better = _pairwise(grid, pairs, final)
+    faster = _pairwise(grid, pairs, auc)
     out.append(Verdict(
         "Multi-agent learns faster and better than single-agent, for PG and for A2C",
         verdict_of(better + faster),
@@ -395,7 +394,7 @@ def claims(grid: Grid) -> list[Verdict]:
         "PG and Dueling DQN beat A2C", verdict_of(beat_a2c),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env, of the mean reward over the last {window} training episodes",
         [_describe(l, c) for l, c in beat_a2c]))
-    beat_base = _pairwise(grid, [(l, b) for l in LEARNERS for b in BASELINES], final)
+    beat_base = _pairwise(grid, [(l, b) for l in learners for b in BASELINES], final)
     out.append(Verdict(
         "The learners beat the random and the intelligent agent", verdict_of(beat_base),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per env, of the mean reward over the last {window} training episodes",
@@ -409,10 +408,10 @@ def claims(grid: Grid) -> list[Verdict]:
     def unseen(env: str, agent: str) -> list[float]:
         return per_frame(env, agent, "unseen_frames")
 
-    general = _pairwise(grid, [(l, b) for l in LEARNERS for b in BASELINES], unseen)
-    gaps = [(f"{env_label(env)}: {DISPLAY_NAMES.get(l, l)} unseen vs seen frames",
+    general = _pairwise(grid, [(l, b) for l in learners for b in BASELINES], unseen)
+    gaps = [(f"{env_label(env)}: {display_name(l)} unseen vs seen frames",
              stats.compare(unseen(env, l), per_frame(env, l, "seen_frames")))
-            for env in grid.envs for l in LEARNERS if unseen(env, l) and per_frame(env, l, "seen_frames")]
+            for env in grid.envs for l in learners if unseen(env, l) and per_frame(env, l, "seen_frames")]
     verdict = verdict_of(general)
     gap_reversed = sum(c.p_less is not None and c.p_less < ALPHA for _, c in gaps)
     if verdict == "reproduced" and gap_reversed:
@@ -510,4 +509,4 @@ def _provenance_lines(grid: Grid) -> list[str]:
     return lines
 
 
-__all__ = ["DISPLAY_NAMES", "Grid", "env_label", "load_grid", "write_reports", "claims", "verdict_of"]
+__all__ = ["Grid", "env_label", "load_grid", "write_reports", "claims", "verdict_of"]
