@@ -32,11 +32,6 @@ class EnvSpec:
     kind: Kind
 
     @property
-    def plays_video(self) -> bool:
-        """Whether the spec is played by VideoDrive-v0 (a synthetic clip, a video or a data-folder clip)."""
-        return self.kind != "registered"
-
-    @property
     def label(self) -> str:
         if self.kind in ("synthetic", "clip"):
             return self.text
