@@ -14,8 +14,17 @@
   dueling-dqn-sa 8.6 / 9.1; with the cheaper (4, 8) channels, FC 32: pg-ma
   0.9 / 3.0, pg-sa 2.0 / 1.3, a2c-ma 10.0 / 9.7, a2c-sa 7.9 / 8.0, dueling-dqn-sa
   10.3 / 9.1 — worse for three of the five learners, so the cheaper network is
-  not the preset. A smaller input pool is not open to it: pool 8 leaves a 96² map
-  too small for two conv blocks.
+  not the preset. A smaller input pool is not open to the learning check (pool 8
+  leaves a 96² map too small for two conv blocks), so it was measured where the
+  default profile runs (2026-12-17, solidWhiteRight at w = 224, 300 episodes, the
+  grid's env config, seeds 0 / 1, beside the running grid): with pool 8 (28² into
+  the convs) the last-50 means were pg-ma 15.2 / 19.2, a2c-ma 14.3 / 17.6,
+  dueling-dqn-sa 17.2 / 16.7 against the 300-episode grid's pool 4: 27.9 / 25.4,
+  17.4 / 13.5, 16.6 / 15.1 — PG-MA learned clearly less, so pool 8 is not the
+  preset either, although it is the cheap one: per actor, one map costs 0.78 ms
+  against 1.20 and an update of 32 maps 9.2 ms against 34.9 (one thread), while
+  the (4, 8) channels cost 1.01 / 32.9 ms — the 56² convolutions, not the channel
+  counts, are what the fast network's time goes to.
 * ``tuned``: ``paper`` with lr 1e-4 for the paper's learners (the SB3
   references keep their SB3 learning rates). Measured on
   synthetic:straight-day at w = 224 (pg-ma, seed 0): with ``paper`` the mean
