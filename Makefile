@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report paper-fast test test-slow benchmarks clean
+.PHONY: install bench report paper-fast generalise test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +39,11 @@ report: install
 ## (stop it at any point; commit the finished runs, and its reports/paper-fast/ only once the grid is complete)
 paper-fast: install
 	$(BIN)/videodrive bench --profile paper-fast --workers $(WORKERS) --resume --results results/paper-fast --reports reports/paper-fast
+
+## generalise: leave-one-clip-out over the seven shared clips, every agent, 3 seeds (hours; Table 3): resumes
+## results/generalise, so run it in slices; its reports go to reports/generalise/ (not part of `make bench`)
+generalise: install
+	$(BIN)/videodrive bench --profile generalise --workers $(WORKERS) --resume --results results/generalise --reports reports/generalise
 
 ## test: the test suite (long runs and benchmarks skipped)
 test: install

@@ -6,8 +6,10 @@ name checked before anything runs) and :func:`run_grid` (an executor runs them i
 
 Envs are named as the profile names them: a real clip's stem in the data folder's ``videos/`` (perceived with
 the profile's detector and lane backend, cached), a video path, ``synthetic:<scenario>``, or a registered env
-name (``TorcsOval-v0``, ``HighwayMeta-v0``, an installed adapter's). When the data folder or a named clip is
-missing, the profile's ``fallback_envs`` (the embedded synthetic clips) stand in, and the bench says so.
+name (``TorcsOval-v0``, ``HighwayMeta-v0``, an installed adapter's), or a clip collection (``clips:<folder>`` or
+listed clips, with its split: :mod:`videodrive.bench.env_specs`), one env over several clips. When the data folder
+or a named clip is missing, the profile's ``fallback_envs`` (the embedded synthetic clips) stand in, and the bench
+says so.
 """
 
 from __future__ import annotations
@@ -31,7 +33,9 @@ from videodrive.bench.profiles import Profile
 from videodrive.bench.runner import RunSpec
 from videodrive.bench.store import NO_PRESET, ResultStore, RunKey
 from videodrive.envs import VIDEO_DRIVE_ID
+from videodrive.envs import collection as envs_collection
 from videodrive.envs import registry as envs_registry
+from videodrive.envs.config import make_config
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.paths import Found
 
@@ -46,6 +50,9 @@ def make_env(spec: str, mode: str, cache_dir: str | os.PathLike[str] | None = No
     env_id = check_env_spec(spec)
     if env_id is not None:
         return gym.make(env_id, **config)
+    clips = parse_env_spec(spec).collection
+    if clips is not None:  # a collection: its clips, and its split options over the config's
+        return gym.make(VIDEO_DRIVE_ID, video=clips.video, mode=mode, cache_dir=cache_dir, **{**config, **clips.options()})
     return gym.make(VIDEO_DRIVE_ID, video=spec, mode=mode, cache_dir=cache_dir, **config)
 
 
@@ -76,7 +83,13 @@ def resolve_envs(profile: Profile, data: Found | None) -> tuple[list[tuple[str, 
     """
     out, notes, missing = [], [], []
     for spec in profile.envs:
-        if parse_env_spec(spec).kind == "clip":
+        if parse_env_spec(spec).kind == "collection":
+            resolved = resolve_collection(spec, profile, data)
+            if resolved is None:
+                missing.append(spec)
+            else:
+                out.append((spec, *resolved))
+        elif parse_env_spec(spec).kind == "clip":
             video = data.path / "videos" / f"{spec}.mp4" if data is not None else None
             if video is None or not video.is_file():
                 missing.append(spec)
@@ -95,6 +108,45 @@ def resolve_envs(profile: Profile, data: Found | None) -> tuple[list[tuple[str, 
     if not out:
         raise ConfigError(f"profile {profile.name!r} has no env that can be played here: {'; '.join(notes)}")
     return out, notes
+
+
+def resolve_collection(spec: str, profile: Profile, data: Found | None) -> tuple[str, dict[str, Any]] | None:
+    """``(env_spec, env_config)`` of a clip collection: its clips as paths (a folder that is not a path here, and
+    clip stems, taken from the data folder) and its config (the profile's; real clips of the data folder perceived
+    as the profile says). None when its folder or a clip needs a data folder there is none of, or a clip stem is
+    not in it. Every check the env makes before perception is made here, before anything runs.
+
+    :raises ConfigError: a folder found nowhere, a collection mixing synthetic clips with the data folder's real
+        ones, or what :mod:`videodrive.envs.collection` refuses (a folder with no video, a missing file, test
+        clips not in the collection, a split with no training chunk).
+    """
+    collection = parse_env_spec(spec).collection
+    videos = data.path / "videos" if data is not None else None
+    sources, from_data = [], False
+    for item in collection.sources:
+        kind = "folder" if collection.folder else parse_env_spec(item).kind
+        if kind == "clip" or (kind == "folder" and not Path(item).is_dir()):
+            if data is None:
+                return None
+            path = videos / f"{item}.mp4" if kind == "clip" else data.path / item
+            if kind == "clip" and not path.is_file():
+                return None
+            if kind == "folder" and not path.is_dir():
+                raise ConfigError(f"the collection {spec} names the folder {item!r}, which is neither a folder here "
+                                  f"nor one of the data folder {data.path}; give a folder of videos")
+            item, from_data = str(path), True
+        sources.append(item)
+    if from_data and any(parse_env_spec(s).kind == "synthetic" for s in sources):
+        raise ConfigError(f"the collection {spec} mixes synthetic clips (ground truth) with real clips of the data "
+                          "folder (perceived with the profile's detector): make them two collections")
+    resolved = collection.with_sources(sources)
+    config = {**profile.env_config, **resolved.options()}
+    if from_data:
+        config["perception"] = real_perception(data.path, profile)
+    clips = envs_collection.resolve_clips(resolved.video)  # a folder with no video, a missing file: one error each
+    envs_collection.config_of(clips, make_config(config))  # test clips not in the collection, no training chunk
+    envs_collection.probe_clips(clips)  # a corrupt clip among good ones
+    return resolved.text, {k: v for k, v in config.items() if k not in ("split", "test_clips")}
 
 
 def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLike[str] | None = None) -> tuple[list[RunSpec], list[str]]:

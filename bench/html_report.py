@@ -3,7 +3,8 @@
 :func:`write_html_report` is the last step of :func:`videodrive.bench.tables.write_reports`: from the same
 :class:`~videodrive.bench.tables.Grid` it writes
 
-* ``index.html`` — Tables 1 and 2 (sortable by a header click, the best cell of each row marked), Figure 5 and
+* ``index.html`` — Tables 1 and 2, and Table 3 when the store has it (sortable by a header click, the best cell of
+  each row marked), Figure 5 and
   one learning-curve panel per env with every learner (mean over seeds, band lowest–highest seed) and the
   random and intelligent agents' means as reference lines, the §7 claims as verdict lines with their evidence
   folded in ``<details>``, for each video env the test episode of the best learner and of the intelligent
@@ -31,7 +32,8 @@ import numpy as np
 
 from videodrive.agents import IntelligentAgent, display_name
 from videodrive.bench.store import ResultStore, slug
-from videodrive.bench.tables import BASELINES, MISSING, Grid, RunData, claims, env_label, plot_learning_curves
+from videodrive.bench.tables import (BASELINES, MISSING, Grid, RunData, claims, env_label, generalisation_envs,
+                                     plot_learning_curves, table3_rows)
 
 #: The subfolder of the reports directory that holds the page's media.
 MEDIA = "media"
@@ -81,12 +83,14 @@ def number(record: dict[str, str] | None, key: str) -> float | None:
     return float(value) if value else None
 
 
-def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: bool) -> TableView:
+def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: bool,
+               rows_of: dict[str, str] | None = None, first: str = "env") -> TableView:
     """A table as its CSV (written just before by :mod:`~videodrive.bench.tables`) has it: the same numbers,
-    with the value each cell sorts by (the mean) and its row's best cell marked."""
+    with the value each cell sorts by (the mean) and its row's best cell marked. ``rows_of``: the envs it has
+    rows for and each row's name (default: every env, by its label); ``first``: the first column's title."""
     records = table_records(out / f"{key}.csv")
     rows = []
-    for env in grid.envs:
+    for env, row_name in (rows_of or {env: env_label(env) for env in grid.envs}).items():
         cells = []
         for agent in grid.agents:
             rec = records.get((env_label(env), display_name(agent)))
@@ -100,18 +104,24 @@ def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: 
                 lines.append(f"IQM {iqm:.2f}" + (f" [{low:.2f}, {high:.2f}]" if low is not None and high is not None else ""))
             cells.append(Cell(lines, mean))
         mark_best(cells)
-        head = [Cell([env_label(env)])]
+        head = [Cell([row_name])]
         if frames:
             counts = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
                              if r.test and "video_frames" in r.test})
             head.append(Cell(["/".join(map(str, counts)) or "n/a"], float(counts[-1]) if counts else None))
         rows.append(head + cells)
-    columns = ["env"] + (["frames"] if frames else []) + [display_name(a) for a in grid.agents]
+    columns = [first] + (["frames"] if frames else []) + [display_name(a) for a in grid.agents]
     return TableView(key, title, intro, columns, rows)
 
 
 def table_views(grid: Grid, out: Path) -> list[TableView]:
-    """Tables 1 and 2."""
+    """Tables 1 and 2, and Table 3 when the store holds collections that hold a clip out."""
+    table3 = [] if not generalisation_envs(grid) else [
+        table_view(grid, out, "table3", "Table 3: test reward per 100 frames on an unseen clip",
+                   "Trained on every clip of a collection but one, tested on that held-out clip whole with the fixed "
+                   "initialisation: test reward per 100 frames of the clip (so clips of different lengths compare), "
+                   "mean ± std over seeds, and below it the IQM over seeds with its 95 % bootstrap interval; frames: "
+                   "the held-out clip's frame count.", frames=True, rows_of=table3_rows(grid), first="held-out clip")]
     return [
         table_view(grid, out, "table1", "Table 1: training reward over the last episodes",
                    f"Training reward over the last {grid.window} episodes of every seed pooled: mean ± std, and below "
@@ -120,7 +130,7 @@ def table_views(grid: Grid, out: Path) -> list[TableView]:
                    "Total reward of the test episode over the whole video with the fixed initialisation, mean ± std "
                    "over seeds; frames: the video's frame count (n/a: a simulator, whose test is one fixed-seed "
                    "episode).", frames=True),
-    ]
+    ] + table3
 
 
 # ---------------------------------------------------------------- curves

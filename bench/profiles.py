@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from videodrive.bench.env_specs import profile_env
 from videodrive.envs.config_rules import Rule, check, integer, of_type
 from videodrive.envs.errors import ConfigError
 
@@ -39,7 +40,9 @@ class Profile:
 
     name: str
     envs: tuple[str, ...] = _key("env specs: a real clip's stem in the data folder's videos/ (e.g. 'desert'), a video "
-                                 "path, 'synthetic:<scenario>', or a registered env name ('TorcsOval-v0')",
+                                 "path, 'synthetic:<scenario>', a registered env name ('TorcsOval-v0'), or a clip "
+                                 "collection: 'clips:<folder>', a list of clips, or a table {clips = '<folder>' | "
+                                 "[clips], split = 'clip', test_clips = [clips]} (bench/env_specs.py)",
                                  _names("env specs"))
     agents: tuple[str, ...] = _key("agent names (videodrive.agents.AGENTS)", _names("agent names"))
     description: str = _key("one paragraph: what the profile covers and how long it takes on 2 CPU cores",
@@ -66,7 +69,7 @@ class Profile:
     def with_overrides(self, **overrides: Any) -> Profile:
         """The profile with the given fields replaced (``None`` values are ignored)."""
         values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in overrides.items() if v is not None}
-        profile = replace(self, **values)
+        profile = replace(self, **_env_entries(values, self.name))
         profile.validate()
         return profile
 
@@ -90,6 +93,16 @@ _FIELDS = [f for f in fields(Profile) if f.name != "name"]
 PROFILE_KEYS: dict[str, tuple[Any, str]] = {f.name: (_default(f), f.metadata["meaning"]) for f in _FIELDS}
 #: Every profile key's rule (:mod:`videodrive.envs.config_rules`), in the order :meth:`Profile.validate` checks them.
 RULES: dict[str, Rule] = {f.name: f.metadata["rule"] for f in _FIELDS}
+
+
+def _env_entries(values: dict[str, Any], name: str) -> dict[str, Any]:
+    """``values`` with each entry of ``envs`` and ``fallback_envs`` as its spec string
+    (:func:`~videodrive.bench.env_specs.profile_env`: a collection's list or table becomes its ``clips:`` spec)."""
+    out = dict(values)
+    for key in ("envs", "fallback_envs"):
+        if isinstance(out.get(key), tuple):
+            out[key] = tuple(profile_env(e, f"profile {name!r}: {key}") for e in out[key])
+    return out
 
 
 def builtin_profiles() -> list[str]:
@@ -126,6 +139,6 @@ def load_profile(name_or_path: str | os.PathLike[str]) -> Profile:
     if missing:
         raise ConfigError(f"profile {name!r} must name {missing}")
     values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()}
-    profile = Profile(name=name, **values)
+    profile = Profile(name=name, **_env_entries(values, name))
     profile.validate()
     return profile

@@ -46,13 +46,27 @@ def git_revision(cwd: str | None = None) -> str | None:
 
 
 def cache_provenance(env: Any) -> dict[str, Any] | None:
-    """The perception cache a VideoDrive-v0 env plays (its directory, video hash, tables hash); None for any
-    other env (a simulator has no cache)."""
+    """The perception cache a VideoDrive-v0 env plays (its directory, video hash, tables hash); for a collection of
+    clips ``{"clips": {clip name: that record}}``, every clip's; None for any other env (a simulator has no cache)."""
     from videodrive.envs.video_env import VideoDriveEnv
 
-    if not isinstance(env.unwrapped, VideoDriveEnv):
+    base = env.unwrapped
+    if not isinstance(base, VideoDriveEnv):
         return None
-    cache_obj = env.unwrapped.cache
+    if len(base.clip_names) > 1:
+        return {"clips": {name: _cache_record(c) for name, c in base.clip_caches.items()}}
+    return _cache_record(base.cache)
+
+
+def cache_records(recorded: Mapping[str, Any] | None) -> list[Mapping[str, Any]]:
+    """The per-clip records of a run's ``perception_cache`` (:func:`cache_provenance`): one, or a collection's."""
+    if not recorded:
+        return []
+    return list(recorded["clips"].values()) if "clips" in recorded else [recorded]
+
+
+def _cache_record(cache_obj: Any) -> dict[str, Any]:
+    """One perception cache's record: its directory, video hash, tables and maps hashes, perception, frames."""
     meta = cache_obj.meta
     return {
         "cache": Path(cache_obj.path).name,
@@ -69,7 +83,8 @@ def version_differences(config: Mapping[str, Any]) -> list[str]:
     """How one run's recorded provenance (its ``config.json``) differs from what this code would make: the
     perception backends' versions and default options, the perception cache's schema, the videodrive version,
     and the installed packages. [] when everything matches (or the run recorded none of it)."""
-    out = _perception_differences(config.get("perception_cache"), config.get("env_config", {}).get("perception"))
+    spec = config.get("env_config", {}).get("perception")
+    out = list(dict.fromkeys(d for r in cache_records(config.get("perception_cache")) for d in _perception_differences(r, spec)))
     recorded = config.get("versions") or {}
     installed = package_versions()
     if "videodrive" in recorded and recorded["videodrive"] != installed["videodrive"]:

@@ -115,12 +115,22 @@ def _test_episode(spec: RunSpec, agent: Agent) -> dict[str, Any]:
             "step_actions": [[int(a) for a in action] for action in episode.actions],
         }
         if video is not None:
-            out["unseen_frames"] = unseen_ranges(video.chunks, video.train_chunks, video.test_chunks)
-            out["seen_frames"] = seen_ranges(video.chunks, video.train_chunks)
+            # The clip the test episode played whole (a collection's first test clip) and only its chunks: the
+            # frame ranges are that clip's own frame numbers.
+            clip = video.clip_names.index(video.test_clips[0])
+            train = of_clip(video.chunk_clip, video.train_chunks, clip)
+            out["clip"] = video.clip_names[clip]
+            out["unseen_frames"] = unseen_ranges(video.chunks, train, of_clip(video.chunk_clip, video.test_chunks, clip))
+            out["seen_frames"] = seen_ranges(video.chunks, train)
             out["video_frames"] = int(video.n_frames)
         return out
     finally:
         env.close()
+
+
+def of_clip(chunk_clip: list[int], ks: list[int], clip: int) -> list[int]:
+    """The chunks of ``ks`` that are of clip ``clip`` (``chunk_clip[k]``: chunk k's clip)."""
+    return [k for k in ks if chunk_clip[k] == clip]
 
 
 def chunk_mask(chunks: list[tuple[int, int]], ks: list[int], n: int) -> np.ndarray:

@@ -8,9 +8,12 @@ Nothing here runs an env or an agent: :func:`write_reports` reads the runs of a
   with the IQM over seeds and its 95 % bootstrap interval (:mod:`videodrive.bench.stats`);
 * ``table2.{md,csv,tex}`` — the total test reward over the whole video with the fixed initialisation (mean ±
   std over seeds), and the frames the test episode played;
+* ``table3.{md,csv,tex}`` — only when the store holds clip collections that hold a clip out: the test reward per
+  100 frames on the clip no training episode saw, one row per held-out clip, Table 1's statistics over seeds;
 * ``figure5.png`` — one panel per env: rolling mean (``window``) of the training reward, MA vs SA for PG and
   A2C, mean over seeds with a band from the lowest to the highest seed;
-* ``claims.md`` — each claim of §7, reproduced / not reproduced / inconclusive, with the numbers and the test.
+* ``claims.md`` — each claim of §7, reproduced / not reproduced / inconclusive, with the numbers and the test (and,
+  with Table 3, whether a learner trained on other clips beats the baselines on an unseen one).
 
 A cell with no finished run shows as ``—`` (never as zero); a failed run is counted and named.
 """
@@ -29,7 +32,7 @@ import numpy as np
 
 from videodrive.agents import AGENTS, IntelligentAgent, RandomAgent, display_name, ma_sa_pairs, paper_learners
 from videodrive.bench import stats
-from videodrive.bench.env_specs import env_label
+from videodrive.bench.env_specs import env_label, parse_env_spec
 from videodrive.bench.store import NO_PRESET, ResultStore, Run, RunKey
 
 # Agent columns come in the registry's order under each class's ``display_name``; the paper's learners and their
@@ -196,6 +199,18 @@ def write_table(out: Path, name: str, title: str, intro: str, columns: list[str]
 
 
 # ---------------------------------------------------------------------- tables
+def cell_text(s: stats.CellSummary) -> str:
+    """A Table 1 (and Table 3) cell: mean ± std, and below it the IQM over seeds with its 95 % interval."""
+    ci = f" [{_num(s.low)}, {_num(s.high)}]" if s.low is not None else ""
+    return f"{s.mean:.2f} ± {s.std:.2f}<br>IQM {s.iqm:.2f}{ci}"
+
+
+def cell_record(s: stats.CellSummary) -> dict[str, Any]:
+    """A Table 1 (and Table 3) cell's CSV fields."""
+    return {"seeds": s.seeds, "episodes": s.episodes, "mean": s.mean, "std": s.std, "iqm": s.iqm,
+            "iqm_ci_low": s.low, "iqm_ci_high": s.high}
+
+
 def table1(grid: Grid, out: Path) -> list[Path]:
     columns = ["env"] + [display_name(a) for a in grid.agents]
     rows, records = [], []
@@ -208,11 +223,8 @@ def table1(grid: Grid, out: Path) -> list[Path]:
                 records.append({"env": env_label(env), "agent": display_name(agent), "seeds": 0})
                 continue
             s = stats.summarise_cell(runs, grid.window)
-            ci = f" [{_num(s.low)}, {_num(s.high)}]" if s.low is not None else ""
-            row.append(f"{s.mean:.2f} ± {s.std:.2f}<br>IQM {s.iqm:.2f}{ci}")
-            records.append({"env": env_label(env), "agent": display_name(agent), "seeds": s.seeds,
-                            "episodes": s.episodes, "mean": s.mean, "std": s.std, "iqm": s.iqm,
-                            "iqm_ci_low": s.low, "iqm_ci_high": s.high})
+            row.append(cell_text(s))
+            records.append({"env": env_label(env), "agent": display_name(agent), **cell_record(s)})
         rows.append(row)
     intro = (header(grid, "Table 1 of the paper.") + "\n\n"
              f"Each cell: mean ± std of the training reward over the last {grid.window} episodes of every seed pooled "
@@ -248,6 +260,70 @@ def table2(grid: Grid, out: Path) -> list[Path]:
              "test episode's). For the highway adapters (n/a) the test episode is one more episode from a fixed seed. "
              "— : no finished run.")
     return write_table(out, "table2", "Table 2: test reward over the whole video", intro, columns, rows, records)
+
+
+def held_out_clip(grid: Grid, env: str) -> str | None:
+    """The clip a collection env holds out whole and tests on (Table 3's row), as its test episodes name it; None
+    for an env that holds no clip out."""
+    collection = parse_env_spec(env).collection
+    if collection is None or not collection.held_out:
+        return None
+    played = [r.test["clip"] for a in grid.agents for r in grid.finished(env, a) if r.test and "clip" in r.test]
+    return played[0] if played else collection.held_out[0]
+
+
+def generalisation_envs(grid: Grid) -> list[str]:
+    """The envs of Table 3: collections that hold a clip out (trained on the others, tested on it whole)."""
+    return [env for env in grid.envs if held_out_clip(grid, env) is not None]
+
+
+def per_seed_unseen_clip(grid: Grid, env: str, agent: str) -> list[float]:
+    """Each finished seed's test reward per 100 frames of the held-out clip (total test reward ÷ the clip's frame
+    count × 100; an episode that ends early loses the rest), so clips of different lengths compare. [] for an env
+    that holds no clip out."""
+    if held_out_clip(grid, env) is None:
+        return []
+    return [100.0 * float(r.test["reward"]) / int(r.test["video_frames"]) for r in grid.finished(env, agent)
+            if r.test and r.test.get("video_frames")]
+
+
+def table3_rows(grid: Grid) -> dict[str, str]:
+    """Table 3's row name of each of its envs: the held-out clip, with the collection's label where two envs hold
+    out the same clip."""
+    clips = {env: held_out_clip(grid, env) for env in generalisation_envs(grid)}
+    twice = {c for c in clips.values() if list(clips.values()).count(c) > 1}
+    return {env: f"{c} ({env_label(env)})" if c in twice else c for env, c in clips.items()}
+
+
+def table3(grid: Grid, out: Path) -> list[Path]:
+    """Table 3 (not in the paper): the test reward per 100 frames on a clip no training episode saw, one row per
+    held-out clip, with Table 1's statistics over seeds (:func:`cell_text`)."""
+    columns = ["held-out clip", "frames"] + [display_name(a) for a in grid.agents]
+    rows, records = [], []
+    for env, name in table3_rows(grid).items():
+        frames = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
+                         if r.test and "video_frames" in r.test})
+        row = [name, "/".join(map(str, frames)) or "n/a"]
+        for agent in grid.agents:
+            per_seed = per_seed_unseen_clip(grid, env, agent)
+            if not per_seed:
+                row.append(MISSING)
+                continue
+            s = stats.summarise_cell([[v] for v in per_seed], 1)  # one value a seed: Table 1's statistics over seeds
+            row.append(cell_text(s))
+            records.append({"env": env_label(env), "clip": name, "agent": display_name(agent), "video_frames":
+                            frames[0] if frames else None, **cell_record(s),
+                            "per_seed": " ".join(f"{v:.3f}" for v in per_seed)})
+        rows.append(row)
+    intro = (header(grid, "Table 3 (not in the paper): generalisation to an unseen clip.") + "\n\n"
+             "Each row: a clip collection trained on every clip but the held-out one (its training episodes never see "
+             "it), then tested on the held-out clip whole with the paper's fixed initialisation. Each cell: the test "
+             "reward per 100 frames of that clip (total test reward ÷ the clip's frames × 100, so clips of different "
+             "lengths compare; an episode that ends early loses the rest), mean ± std over seeds; below it the IQM "
+             "over seeds with its 95 % percentile-bootstrap interval. *frames*: the held-out clip's frame count. "
+             "— : no finished run.")
+    return write_table(out, "table3", "Table 3: test reward per 100 frames on an unseen clip", intro, columns, rows,
+                       records)
 
 
 @dataclass(frozen=True)
@@ -425,7 +501,15 @@ def claims(grid: Grid) -> list[Verdict]:
         "and envs makes the claim not reproduced, in fewer inconclusive)",
         ([_describe(l, c) for l, c in general] or ["- no test episode with unseen test chunks in the store"])
         + ["generalisation gap (unseen vs seen frames):"]
-        + ([_describe(l, c) for l, c in gaps] or ["- no test episode records its seen frames (stores before issue 16)"])))
+        + ([_describe(l, c) for l, c in gaps] or ["- no test episode records its seen frames (stores before issue 16), or each played a clip held out whole"])))
+    if generalisation_envs(grid):
+        unseen_clip = _pairwise(grid, [(l, b) for l in learners for b in BASELINES],
+                                lambda env, agent: per_seed_unseen_clip(grid, env, agent))
+        out.append(Verdict(
+            "A learner trained on other clips beats random and intelligent on an unseen one", verdict_of(unseen_clip),
+            f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per held-out clip (Table 3), of the test reward per "
+            "100 frames of the clip no training episode saw: each learner against the random and the intelligent agent",
+            [_describe(l, c) for l, c in unseen_clip] or ["- no learner and baseline both tested on a held-out clip"]))
     return out
 
 
@@ -451,7 +535,8 @@ def write_reports(store: ResultStore, out: str | os.PathLike[str], window: int |
         from videodrive.envs.errors import VideoDriveError
 
         raise VideoDriveError(f"no runs in the result store {store.root}; run `videodrive bench` first")
-    paths = table1(grid, out) + table2(grid, out) + [figure5(grid, out), write_claims(grid, out)]
+    paths = table1(grid, out) + table2(grid, out) + (table3(grid, out) if generalisation_envs(grid) else [])
+    paths += [figure5(grid, out), write_claims(grid, out)]
     paths.append(write_summary(grid, store, out))
     from videodrive.bench.html_report import write_html_report  # (it imports this module)
 
@@ -476,6 +561,8 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
     lines += ["| file | what |", "|---|---|",
               "| [table1.md](table1.md) (.csv, .tex) | Table 1: training reward over the last episodes |",
               "| [table2.md](table2.md) (.csv, .tex) | Table 2: test reward over the whole video |",
+              *(["| [table3.md](table3.md) (.csv, .tex) | Table 3: test reward per 100 frames on an unseen clip |"]
+                if generalisation_envs(grid) else []),
               "| [figure5.png](figure5.png) | Figure 5: learning curves, MA vs SA |",
               "| [claims.md](claims.md) | the paper's §7 claims: reproduced, not reproduced or inconclusive |", ""]
     out.mkdir(parents=True, exist_ok=True)

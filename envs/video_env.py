@@ -204,6 +204,12 @@ class VideoDriveEnv(gym.Env):
         new._renderer = None
         return new
 
+    @property
+    def clip_caches(self) -> dict[str, Any]:
+        """Each clip's perception cache (:class:`~videodrive.envs.cache.PerceptionCache`) by clip name, in the
+        order of :attr:`clip_names` (one entry for a single-clip env)."""
+        return {name: t.cache for name, t in zip(self.clip_names, self._clips)}
+
     # -------------------------------------------------------------- helpers
     def _bind(self, clip: int) -> None:
         """Play clip ``clip``: its cache and tables become the ones the hot path reads."""

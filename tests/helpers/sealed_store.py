@@ -35,8 +35,9 @@ def write_train_csv(run: Run, values: list[float]) -> None:
 
 
 def add_run(store: ResultStore, env: str, agent: str, seed: int, values: list[float] | None = None,
-            config: dict[str, Any] | None = None) -> Run:
-    """One finished, sealed run: config.json, train.csv and test.json, then :meth:`Run.finish`."""
+            config: dict[str, Any] | None = None, test: dict[str, Any] | None = None) -> Run:
+    """One finished, sealed run: config.json, train.csv and test.json (``test``, else a made-up 4-step episode),
+    then :meth:`Run.finish`."""
     run = store.run(RunKey(env, agent, "fast" if agent == "pg-ma" else "-", seed))
     run.begin()
     values = rewards(env, agent, seed) if values is None else values
@@ -44,8 +45,9 @@ def add_run(store: ResultStore, env: str, agent: str, seed: int, values: list[fl
                       "profile": PROFILE, "versions": package_versions(), "git": "0123abc", **(config or {})})
     write_train_csv(run, values)
     step_rewards = [round(v / 4, 6) for v in values[:4]]
-    run.write_test({"reward": float(sum(step_rewards)), "steps": 4, "frames": 4, "termination": None,
-                    "step_frames": [1, 2, 3, 4], "step_rewards": step_rewards})
+    run.write_test(test if test is not None else {"reward": float(sum(step_rewards)), "steps": 4, "frames": 4,
+                                                  "termination": None, "step_frames": [1, 2, 3, 4],
+                                                  "step_rewards": step_rewards})
     run.finish(seconds=1.0)
     return run
 
