@@ -33,7 +33,7 @@ import numpy as np
 from videodrive.agents import IntelligentAgent, display_name
 from videodrive.bench.store import ResultStore, slug
 from videodrive.bench.tables import (BASELINES, MISSING, Grid, RunData, claims, env_label, generalisation_envs,
-                                     plot_learning_curves, table3_rows)
+                                     plot_learning_curves, table3_rows, video_frame_counts)
 
 #: The subfolder of the reports directory that holds the page's media.
 MEDIA = "media"
@@ -106,8 +106,7 @@ def table_view(grid: Grid, out: Path, key: str, title: str, intro: str, frames: 
         mark_best(cells)
         head = [Cell([row_name])]
         if frames:
-            counts = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
-                             if r.test and "video_frames" in r.test})
+            counts = video_frame_counts(grid, env)
             head.append(Cell(["/".join(map(str, counts)) or "n/a"], float(counts[-1]) if counts else None))
         rows.append(head + cells)
     columns = [first] + (["frames"] if frames else []) + [display_name(a) for a in grid.agents]

@@ -233,12 +233,17 @@ def table1(grid: Grid, out: Path) -> list[Path]:
     return write_table(out, "table1", "Table 1: training reward over the last episodes", intro, columns, rows, records)
 
 
+def video_frame_counts(grid: Grid, env: str) -> list[int]:
+    """The frame counts of the videos ``env``'s test episodes played (sorted; [] for a simulator)."""
+    return sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
+                   if r.test and "video_frames" in r.test})
+
+
 def table2(grid: Grid, out: Path) -> list[Path]:
     columns = ["env", "frames"] + [display_name(a) for a in grid.agents]
     rows, records = [], []
     for env in grid.envs:
-        frames = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
-                         if r.test and "video_frames" in r.test})
+        frames = video_frame_counts(grid, env)
         row = [env_label(env), "/".join(map(str, frames)) or "n/a"]
         for agent in grid.agents:
             totals = [float(r.test["reward"]) for r in grid.finished(env, agent) if r.test]
@@ -301,8 +306,7 @@ def table3(grid: Grid, out: Path) -> list[Path]:
     columns = ["held-out clip", "frames"] + [display_name(a) for a in grid.agents]
     rows, records = [], []
     for env, name in table3_rows(grid).items():
-        frames = sorted({int(r.test["video_frames"]) for a in grid.agents for r in grid.finished(env, a)
-                         if r.test and "video_frames" in r.test})
+        frames = video_frame_counts(grid, env)
         row = [name, "/".join(map(str, frames)) or "n/a"]
         for agent in grid.agents:
             per_seed = per_seed_unseen_clip(grid, env, agent)
