@@ -17,14 +17,22 @@ of solidWhiteRight against 221/221 at full size), downscaled only above
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import cv2
 import numpy as np
 
+from videodrive.envs import config_rules
+from videodrive.envs.errors import ConfigError
+from videodrive.envs.perception import joints
 from videodrive.envs.perception.base import register
 from videodrive.envs.perception.lane_fit import SegmentLanes
 from videodrive.envs.perception.paint import contrast_maps, paint_segments
+
+#: Options added after version 5, off by default: left out of the cache key while off, so that every cache
+#: built with the defaults keeps its key.
+_KEYLESS_WHEN_OFF: dict[str, Any] = {"joint_lines": False}
 
 
 @register
@@ -39,7 +47,9 @@ class HoughLanes(SegmentLanes):
     stripe beside it is brighter than the road by this ratio over darker,
     :mod:`~videodrive.envs.perception.paint`: paint, not tar seams; 0 keeps all) and
     ``paint_window`` (the width of the road mean it compares with, a share of
-    the width); ``hold`` (frames a side without a lane
+    the width); ``joint_lines`` (also take concrete slab joints that carry
+    paint beside them as lane lines, :mod:`~videodrive.envs.perception.joints`;
+    off by default, needs ``paint_ratio`` > 0); ``hold`` (frames a side without a lane
     keeps its last one, 0); ``grid_fill``/``grid_symmetric`` (the lane
     grid, :mod:`~videodrive.envs.perception.lane_grid`, both on); and the fit's ``top``, ``bottom``, ``max_lanes``,
     ``points``, ... (see :class:`~videodrive.envs.perception.lane_fit.FitParams`).
@@ -56,7 +66,21 @@ class HoughLanes(SegmentLanes):
         "hough_gap": 0.02,
         "paint_ratio": 1.0,
         "paint_window": 0.1,
+        **_KEYLESS_WHEN_OFF,
     }
+    rules: dict[str, config_rules.Rule] = {"joint_lines": config_rules.of_type(bool, "true or false")}
+
+    def __init__(self, w: int, **options: Any):
+        super().__init__(w, **options)
+        config_rules.check(self.rules, self.options, "hough option ")
+        if self.options["joint_lines"] and not float(self.options["paint_ratio"]) > 0:
+            raise ConfigError("hough option joint_lines=True needs paint_ratio > 0 (the joints are told from seams by the paint test's maps)")
+
+    @classmethod
+    def canonical_options(cls, options: Mapping[str, Any]) -> dict[str, Any]:
+        """The base's canonical options, less the options of ``_KEYLESS_WHEN_OFF`` while they are off (today's cache keys)."""
+        out = super().canonical_options(options)
+        return {k: v for k, v in out.items() if not (k in _KEYLESS_WHEN_OFF and v is _KEYLESS_WHEN_OFF[k])}
 
     def segments(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """Hough segments (N×4, x1 y1 x2 y2) of a BGR frame, in the (possibly downscaled) image, and its size."""
@@ -83,5 +107,10 @@ class HoughLanes(SegmentLanes):
         if float(o["paint_ratio"]) > 0:
             bright, dark = contrast_maps(v, int(float(o["paint_window"]) * W), max(2, int(0.015 * W)))
             segs = segs[paint_segments(segs, bright, dark, ratio=float(o["paint_ratio"]))]
+            if o["joint_lines"]:
+                segs = joints.with_joints(
+                    segs, v, bright, dark, width=W, height=H, window=int(float(o["paint_window"]) * W),
+                    canny=(float(o["canny"][0]), float(o["canny"][1])),
+                )
         segs[:, [1, 3]] += y0
         return segs, (W, H)
