@@ -30,11 +30,15 @@ def ray(x_bottom: float, y: np.ndarray | float) -> np.ndarray:
     return vx + (x_bottom - vx) * (np.asarray(y, np.float64) - vy) / (ROWS - vy)
 
 
-def scene(*, paint: bool, joints_at: tuple[float, ...] = (150.0, 810.0), offset: float = -30.0, seed: int = 0) -> np.ndarray:
-    """A concrete lane: grey slab texture, thin dark joints meeting the bottom row at ``joints_at``, and (``paint``)
-    short bright dashes on the road line ``offset`` px (at the bottom row) beside each."""
+def scene(
+    *, paint: bool, joints_at: tuple[float, ...] = (150.0, 810.0), offset: float = -30.0, specks: int = 0, seed: int = 0
+) -> np.ndarray:
+    """A concrete lane: grey slab texture with ``specks`` bright grains, thin dark joints meeting the bottom row at
+    ``joints_at``, and (``paint``) short bright dashes on the road line ``offset`` px (at the bottom row) beside each."""
     rng = np.random.default_rng(seed)
     v = np.clip(rng.normal(120, 6, (ROWS, WIDTH)), 0, 255).astype(np.uint8)
+    for x, y in zip(rng.integers(0, WIDTH, specks), rng.integers(0, ROWS, specks)):
+        cv2.circle(v, (int(x), int(y)), 1, 200, -1)
     for x in joints_at:
         cv2.line(v, (int(ray(x, 0)), 0), (int(ray(x, ROWS - 1)), ROWS - 1), 70, 2)
         if paint:
@@ -64,7 +68,7 @@ def x_bottom(seg: np.ndarray) -> float:
 
 
 def test_a_joint_with_paint_beside_it_becomes_the_paint_line_and_the_texture_goes():
-    texture = texture_beside(150.0, 60.0)
+    texture = np.concatenate([texture_beside(150.0, 60.0), texture_beside(150.0, -90.0)])  # inside the lane, and outside
     out = run(scene(paint=True), texture)
     assert not any(np.array_equal(t, o) for t in texture for o in out)  # the slab texture beside the joint is dropped
     assert len(out) >= 1
@@ -76,8 +80,20 @@ def test_a_joint_with_paint_beside_it_becomes_the_paint_line_and_the_texture_goe
 
 def test_a_dark_seam_without_paint_beside_it_changes_nothing():
     texture = texture_beside(150.0, 60.0)
-    out = run(scene(paint=False), texture)
+    out = run(scene(paint=False, specks=3000), texture)  # bright grains here and there, but on no line
     np.testing.assert_array_equal(out, texture)
+
+
+def test_the_dark_rim_beside_a_wide_painted_line_is_no_joint():
+    rng = np.random.default_rng(1)
+    v = np.clip(rng.normal(120, 6, (ROWS, WIDTH)), 0, 255).astype(np.uint8)
+    for x in (150.0, 810.0):  # solid lines 60 px wide at the bottom row: the row mean beside them is lifted
+        pts = np.array([[ray(x - 30, 0), 0], [ray(x + 30, 0), 0], [ray(x + 30, ROWS - 1), ROWS - 1], [ray(x - 30, ROWS - 1), ROWS - 1]])
+        cv2.fillPoly(v, [pts.astype(np.int32)], 230)
+    bright, dark = contrast_maps(v, WINDOW, max(2, int(0.015 * WIDTH)))
+    assert len(joints.dark_segments(v, bright, dark, width=WIDTH, height=HEIGHT, canny=(40.0, 120.0))) == 0
+    texture = texture_beside(150.0, 60.0)
+    np.testing.assert_array_equal(run(v, texture), texture)
 
 
 def test_paint_beside_finds_the_offset_and_refuses_bare_lines():

@@ -147,14 +147,15 @@ def vanishing_row(lines: list[JointLine], height: int) -> float | None:
 
 
 def paint_beside(
-    excess: np.ndarray, line: JointLine, vanish: float | None, *, width: int
+    excess: np.ndarray, line: JointLine, vanish: float | None, *, width: int, check: bool = True
 ) -> tuple[JointLine, float, float] | None:
     """The lane line of a joint: the line through ``vanish`` beside it that runs over paint on the most rows.
 
     ``excess`` is the bright excess image (int16, the pixel minus its row mean).
     Returns (that line, its paint's half-width at the bottom row, the share of
     rows on paint), or None when the best line runs over paint on fewer than
-    ``MIN_PAINT`` of the rows.
+    ``MIN_PAINT`` of the rows or not on ``PROMINENCE`` times a typical line's
+    (with ``check`` off: only when no row is on paint — the joint is known to carry it).
     """
     h = excess.shape[0]
     ys = np.arange(0, min(h, int(np.ceil(line.y_near)) + 1))
@@ -171,7 +172,7 @@ def paint_beside(
     hits = ((near >= PAINT_LEVEL) & inside).sum(1)
     best = int(np.argmax(hits))
     share = float(hits[best]) / len(ys)
-    if share < MIN_PAINT or hits[best] < PROMINENCE * (np.median(hits) + 1.0):
+    if hits[best] == 0 or (check and (share < MIN_PAINT or hits[best] < PROMINENCE * (np.median(hits) + 1.0))):
         return None
     strong = hits >= 0.5 * hits[best]
     lo = hi = best
@@ -213,7 +214,7 @@ def with_joints(
     keep = np.ones(len(seg), bool)
     lanes = []
     for line in carrying:
-        found = paint_beside(excess, line, vanish, width=width)
+        found = paint_beside(excess, line, vanish, width=width, check=False)
         if found is None:
             continue
         lane, half, _ = found
