@@ -8,11 +8,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from videodrive.envs import cache as cache_mod
 from videodrive.envs.cache import PerceptionCache
 from videodrive.envs.config import DEFAULT_W
 from videodrive.envs.errors import CacheError, ConfigError
 from videodrive.envs.perception import MODEL_FREE_PERCEPTION, PerceptionWarning, build_cache
+from videodrive.envs.perception.pipeline import cache_location
 
 #: An env spec that names a built-in synthetic clip: ``synthetic:<scenario>``.
 SYNTHETIC_PREFIX = "synthetic:"
@@ -21,12 +24,42 @@ SYNTHETIC_PREFIX = "synthetic:"
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm")
 
 
+def existing_cache(
+    video: str | os.PathLike[str],
+    perception: str | Mapping[str, Any] = "auto",
+    *,
+    w: int = DEFAULT_W,
+    cache_dir: str | os.PathLike[str] | None = None,
+) -> PerceptionCache | None:
+    """The perception cache of a video that :func:`open_source` would open without perceiving anything, or None
+    when it would have to perceive the video first (or the file is missing: :func:`open_source` says so).
+
+    With ``perception="auto"``: a cache of the video at frame size ``w``, ground truth first, else the newest;
+    with a perception config: that config's cache. Not for ``synthetic:`` specs (they perceive nothing).
+    """
+    root = Path(cache_dir) if cache_dir is not None else cache_mod.default_cache_dir()
+    if not Path(video).is_file():
+        return None
+    if perception != "auto":
+        path, sha, config = cache_location(video, perception, w=w, cache_dir=root)
+        if not (path / "meta.json").is_file():
+            return None
+        return PerceptionCache.open(path, video_sha=sha, perception=config, w=w, video_path=video)
+    sha = cache_mod.file_sha256(video)
+    for path in _rank(cache_mod.find_caches(root, sha)):
+        cache = PerceptionCache.open(path, video_sha=sha, video_path=video)
+        if cache.w == w:
+            return cache
+    return None
+
+
 def open_source(
     video: str | os.PathLike[str],
     perception: str | Mapping[str, Any] = "auto",
     *,
     w: int = DEFAULT_W,
     cache_dir: str | os.PathLike[str] | None = None,
+    bar: tqdm | None = None,
 ) -> PerceptionCache:
     """The perception cache an env plays, built first when it does not exist.
 
@@ -38,6 +71,8 @@ def open_source(
       (Hough lanes and ground-plane depth, no objects: a detector is a model
       file the user names in a perception config), with a warning that says so.
     * a video path with a perception config dict: that cache, built if missing.
+
+    ``bar``: a progress bar that a perception run advances frame by frame (one bar over a collection's clips).
     """
     root = Path(cache_dir) if cache_dir is not None else cache_mod.default_cache_dir()
     if isinstance(video, str) and video.startswith(SYNTHETIC_PREFIX):
@@ -46,16 +81,13 @@ def open_source(
         if perception != "auto":
             raise ConfigError("synthetic clips use their ground truth: leave perception='auto' for them")
         return synth.builtin(video[len(SYNTHETIC_PREFIX) :], w=w, cache_dir=root)
-    if perception != "auto":
-        return build_cache(video, perception, w=w, cache_dir=root)
-    if not Path(video).is_file():
-        return build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # raises the clear missing-file error
-    sha = cache_mod.file_sha256(video)
-    for path in _rank(cache_mod.find_caches(root, sha)):
-        cache = PerceptionCache.open(path, video_sha=sha, video_path=video)
-        if cache.w == w:
-            return cache
-    cache = build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root)  # a bad video raises its clear error here
+    found = existing_cache(video, perception, w=w, cache_dir=root)
+    if found is not None:
+        return found
+    if perception != "auto" or not Path(video).is_file():  # a missing file raises its clear error in build_cache
+        return build_cache(video, MODEL_FREE_PERCEPTION if perception == "auto" else perception, w=w,
+                           cache_dir=root, bar=bar)
+    cache = build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root, bar=bar)  # a bad video raises here
     warnings.warn(
         f"{video} had no perception cache yet: built one with the model-free backends (Hough lanes, "
         "ground-plane depth) and no object detector, so nothing can be hit; run `videodrive perceive VIDEO "

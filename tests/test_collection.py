@@ -193,6 +193,24 @@ def test_a_clip_without_a_cache_is_perceived_once(tmp_path, tmp_cache, monkeypat
     assert env.clip_names == ["road", "toy"]
 
 
+def test_one_progress_bar_over_the_clips_that_are_perceived(tmp_path, tmp_cache, capsys):
+    """Two clips without a cache and one with: one bar, over the two clips' frames, advanced by both; a second
+    build (every cache there) shows none."""
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    write_road(folder / "road.mp4", n=12)
+    write_road(folder / "road2.mp4", n=8)
+    write_toy_clip(folder, tmp_cache, n_frames=40, name="toy")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PerceptionWarning)
+        make(str(folder), tmp_cache)
+    err = capsys.readouterr().err
+    assert err.count("perceive 2 of 3 clips") >= 1 and "20/20" in err, err
+    assert "perceive road.mp4" not in err and "perceive road2.mp4" not in err  # no bar of each clip's own
+    make(str(folder), tmp_cache)
+    assert "perceive" not in capsys.readouterr().err
+
+
 # ------------------------------------------------------------------ bad input, before any perception
 def test_a_folder_with_no_video(tmp_path, tmp_cache, monkeypatch):
     (tmp_path / "readme.txt").write_text("x")

@@ -111,6 +111,7 @@ def build_cache(
     cache_dir: str | os.PathLike[str] | None = None,
     progress: bool = False,
     workers: int = 1,
+    bar: tqdm | None = None,
 ) -> PerceptionCache:
     """The cache of ``video`` under ``perception``: opened if it exists, else built first.
 
@@ -123,6 +124,8 @@ def build_cache(
     :param cache_dir: cache directory (default ``$VIDEODRIVE_CACHE_DIR`` or ``~/.cache/videodrive``).
     :param progress: show a progress bar (frames/s and ETA) on stderr.
     :param workers: processes perceiving frames (the caller is one of them).
+    :param bar: a progress bar to advance, frame by frame, instead of one of its own (one bar over the clips
+        of a collection); left open.
     :raises VideoError: missing, unreadable, empty, or failing part-way (the frame is named).
     :raises ModelError: a model file that is missing, not ONNX, or whose outputs do not fit.
     :raises ConfigError: an unknown backend, option or key.
@@ -144,21 +147,24 @@ def build_cache(
     start = time.perf_counter()
     with CacheWriter(path, w=w, video=meta, perception=config, stats=stats) as out:
         pool = WorkerPool(str(video), config, w, backends, info, workers)
-        bar = tqdm(
-            desc=f"perceive {video.name}",
-            unit="frame",
-            total=info["container_frames"] or None,
-            disable=not progress,
-            dynamic_ncols=True,
-        )
-        with bar:
+        own = bar is None
+        if own:
+            bar = tqdm(desc=f"perceive {video.name}", unit="frame", total=info["container_frames"] or None,
+                       disable=not progress, dynamic_ncols=True)
+        else:
+            bar.set_postfix_str(video.name)
+        try:
             for result in pool.results():
                 frame = _finish(backends, result)
                 out.add(frame)
                 all_lanes.append(frame.lanes)
                 bar.update(1)
-            bar.total = bar.n
-            bar.refresh()
+            if own:
+                bar.total = bar.n
+                bar.refresh()
+        finally:
+            if own:
+                bar.close()
         elapsed = time.perf_counter() - start
         stats.update(lane_stats(all_lanes, w))
         stats.update({"seconds": round(elapsed, 3), "fps": round(len(all_lanes) / max(elapsed, 1e-9), 1)})
