@@ -49,6 +49,8 @@ def test_a_record_of_this_code_has_no_difference():
      f"{HOUGH.defaults['max_gap']}"),
     (lambda: record(lanes=hough(max_gap=None)),  # an option this code has and the record lacks
      f"made with perception lanes `hough` option max_gap = (none), this code's is {HOUGH.defaults['max_gap']}"),
+    (lambda: record(lanes=hough(joint_lines=True)),  # an option records leave out while off (keyless_when_off)
+     "made with perception lanes `hough` option joint_lines = True, this code's is False"),
     (lambda: record(lanes={"name": "gone-lanes"}), "made with perception lanes `gone-lanes`, a backend this code does not have"),
     (lambda: {**record(), "perception_cache": {**record()["perception_cache"], "cache": "clip-0123-4567-s0"}},
      f"made from perception caches of schema 0, this code writes schema {SCHEMA_VERSION}"),

@@ -80,6 +80,9 @@ class Backend:
     version: ClassVar[int] = 0
     defaults: ClassVar[dict[str, Any]] = {}
     model_options: ClassVar[tuple[str, ...]] = ()
+    #: Options added after a version, each with its "off" value: left out of the canonical options (the cache
+    #: key and a run's record) while off, so that every cache built with the defaults keeps its key.
+    keyless_when_off: ClassVar[dict[str, Any]] = {}
     #: Short text for ``--help`` and the docs.
     summary: ClassVar[str] = "nothing: every frame takes the paper's fallbacks"
 
@@ -92,7 +95,8 @@ class Backend:
 
     @classmethod
     def canonical_options(cls, options: Mapping[str, Any]) -> dict[str, Any]:
-        """Every option with its default filled in, model paths absolute and fingerprinted.
+        """Every option with its default filled in, model paths absolute and fingerprinted; the options of
+        :attr:`keyless_when_off` left out while off.
 
         Raises :class:`ConfigError` for an unknown option or a missing
         required one (default ``None`` in ``model_options``), and
@@ -119,7 +123,8 @@ class Backend:
             out[f"{key}_sha256"] = _file_sha256(path)
         if cls.version:
             out["version"] = cls.version
-        return out
+        off = cls.keyless_when_off
+        return {k: v for k, v in out.items() if not (k in off and type(v) is type(off[k]) and v == off[k])}
 
 
 class ObjectBackend(Backend):

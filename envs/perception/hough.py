@@ -30,10 +30,6 @@ from videodrive.envs.perception.base import register
 from videodrive.envs.perception.lane_fit import SegmentLanes
 from videodrive.envs.perception.paint import contrast_maps, paint_segments
 
-#: Options added after version 5, off by default: left out of the cache key while off, so that every cache
-#: built with the defaults keeps its key.
-_KEYLESS_WHEN_OFF: dict[str, Any] = {"joint_lines": False}
-
 
 @register
 class HoughLanes(SegmentLanes):
@@ -66,8 +62,10 @@ class HoughLanes(SegmentLanes):
         "hough_gap": 0.02,
         "paint_ratio": 1.0,
         "paint_window": 0.1,
-        **_KEYLESS_WHEN_OFF,
+        "joint_lines": False,
     }
+    #: joint_lines came after version 5: left out of the cache key while off, so caches of the defaults keep theirs.
+    keyless_when_off = {"joint_lines": False}
     rules: dict[str, config_rules.Rule] = {"joint_lines": config_rules.of_type(bool, "true or false")}
 
     def __init__(self, w: int, **options: Any):
@@ -75,12 +73,6 @@ class HoughLanes(SegmentLanes):
         config_rules.check(self.rules, self.options, "hough option ")
         if self.options["joint_lines"] and not float(self.options["paint_ratio"]) > 0:
             raise ConfigError("hough option joint_lines=True needs paint_ratio > 0 (the joints are told from seams by the paint test's maps)")
-
-    @classmethod
-    def canonical_options(cls, options: Mapping[str, Any]) -> dict[str, Any]:
-        """The base's canonical options, less the options of ``_KEYLESS_WHEN_OFF`` while they are off (today's cache keys)."""
-        out = super().canonical_options(options)
-        return {k: v for k, v in out.items() if not (k in _KEYLESS_WHEN_OFF and v is _KEYLESS_WHEN_OFF[k])}
 
     def segments(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """Hough segments (N×4, x1 y1 x2 y2) of a BGR frame, in the (possibly downscaled) image, and its size."""
