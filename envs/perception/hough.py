@@ -87,7 +87,8 @@ class HoughLanes(SegmentLanes):
         hi = float(np.percentile(v[::8, ::8], 99.5))
         v = cv2.convertScaleAbs(v, alpha=min(255.0 / max(hi, 1.0), 16.0))
         k = int(0.04 * W) | 1
-        ridge = cv2.subtract(v, cv2.blur(v, (k, 1)))
+        mean = cv2.blur(v, (k, 1))  # the row mean: the ridge's, and with joint_lines the dark ridge's too
+        ridge = cv2.subtract(v, mean)
         edges = cv2.Canny(ridge, float(o["canny"][0]), float(o["canny"][1]))
         segs = cv2.HoughLinesP(
             edges, 2, np.pi / 180, int(o["hough_threshold"]), minLineLength=max(4, int(0.03 * H)),
@@ -102,7 +103,7 @@ class HoughLanes(SegmentLanes):
             if o["joint_lines"]:
                 segs = joints.with_joints(
                     segs, v, bright, dark, width=W, height=H, window=int(float(o["paint_window"]) * W),
-                    canny=(float(o["canny"][0]), float(o["canny"][1])),
+                    canny=(float(o["canny"][0]), float(o["canny"][1])), mean=mean,
                 )
         segs[:, [1, 3]] += y0
         return segs, (W, H)

@@ -47,6 +47,8 @@ import numpy as np
 
 from videodrive.envs.perception.paint import paint_segments
 
+#: The width of the row mean the dark ridge is taken against (the hough backend's bright ridge's), a share of the width.
+RIDGE = 0.04
 #: The shortest joint piece the Hough keeps, as a share of the frame height.
 MIN_LENGTH = 0.1
 #: A joint is darker than the road on *both* sides of it (at ``SIDE``·w away) by at least ``DEPTH`` grey levels: the
@@ -82,10 +84,20 @@ class JointLine:
         return self.a + self.b * np.asarray(y, np.float64)
 
 
-def dark_segments(v: np.ndarray, bright: np.ndarray, dark: np.ndarray, *, width: int, height: int, canny: tuple[float, float]) -> np.ndarray:
-    """Long straight thin dark lines of the contrast image ``v`` (N×4 in its rows), where dark beats bright (``paint`` maps)."""
-    k = int(0.04 * width) | 1
-    edges = cv2.Canny(cv2.subtract(cv2.blur(v, (k, 1)), v), canny[0], canny[1])
+def ridge_mean(v: np.ndarray, width: int) -> np.ndarray:
+    """The row mean of ``v`` over ``RIDGE``·``width`` px: what the hough backend's bright ridge and the dark one subtract."""
+    return cv2.blur(v, (int(RIDGE * width) | 1, 1))
+
+
+def dark_segments(
+    v: np.ndarray, bright: np.ndarray, dark: np.ndarray, *, width: int, height: int, canny: tuple[float, float],
+    mean: np.ndarray | None = None,
+) -> np.ndarray:
+    """Long straight thin dark lines of the contrast image ``v`` (N×4 in its rows), where dark beats bright (``paint`` maps).
+
+    ``mean`` is :func:`ridge_mean` of ``v`` when the caller has it (the hough backend's bright ridge), else made here.
+    """
+    edges = cv2.Canny(cv2.subtract(ridge_mean(v, width) if mean is None else mean, v), canny[0], canny[1])
     segs = cv2.HoughLinesP(edges, 2, np.pi / 180, 30, minLineLength=int(MIN_LENGTH * height), maxLineGap=max(2, int(0.01 * height)))
     if segs is None:
         return np.zeros((0, 4), np.float32)
@@ -102,9 +114,11 @@ def groove_depth(v: np.ndarray, segments: np.ndarray, side: int) -> np.ndarray:
     f = np.linspace(0.0, 1.0, 9)
     xs = segments[:, None, 0] + f * (segments[:, None, 2] - segments[:, None, 0])
     ys = np.clip(np.round(segments[:, None, 1] + f * (segments[:, None, 3] - segments[:, None, 1])).astype(np.int64), 0, v.shape[0] - 1)
-    at = lambda dx: v[ys, np.clip(np.round(xs + dx).astype(np.int64), 0, v.shape[1] - 1)].astype(np.float64)  # noqa: E731
-    centre = np.minimum(np.minimum(at(-1), at(0)), at(1))
-    return np.median(np.minimum(at(-side), at(side)) - centre, axis=1)
+    # v at x − side, x − 1, x, x + 1, x + side, read in one gather (each offset rounded on its own, as x + dx).
+    dx = np.array([-side, -1, 0, 1, side], np.float64)[:, None, None]
+    at = v[ys, np.clip(np.round(xs + dx).astype(np.int64), 0, v.shape[1] - 1)]
+    centre = at[1:4].min(0).astype(np.float64)
+    return np.median(np.minimum(at[0], at[4]) - centre, axis=1)
 
 
 def joint_lines(segments: np.ndarray, width: int) -> list[JointLine]:
@@ -190,16 +204,19 @@ def paint_beside(
 
 def with_joints(
     segments: np.ndarray, v: np.ndarray, bright: np.ndarray, dark: np.ndarray, *, width: int, height: int,
-    window: int, canny: tuple[float, float],
+    window: int, canny: tuple[float, float], mean: np.ndarray | None = None,
 ) -> np.ndarray:
     """The paint ``segments`` (N×4, rows of ``v``) with the joints that carry paint: their lane lines added, the texture beside them dropped.
 
     ``bright``/``dark`` are :func:`~videodrive.envs.perception.paint.contrast_maps`
     of ``v``, ``window`` the width of its row mean; ``height`` is the frame's (the
-    region ``v`` is a band of it).
+    region ``v`` is a band of it); ``mean`` is :func:`ridge_mean` of ``v`` where the caller has it.
     """
     h = v.shape[0]
-    lines = near_lines(joint_lines(dark_segments(v, bright, dark, width=width, height=height, canny=canny), width), h)
+    segs = dark_segments(v, bright, dark, width=width, height=height, canny=canny, mean=mean)
+    if len(segs) == 0:  # no dark line: nothing to add or drop (most frames of a tar road)
+        return segments
+    lines = near_lines(joint_lines(segs, width), h)
     if not lines:
         return segments
     excess = v.astype(np.int16) - cv2.blur(v, (window | 1, 1)).astype(np.int16)
