@@ -1,19 +1,26 @@
-"""The hough backend's per-frame cost with ``joint_lines`` off (the default) and on, side by side in one run.
+"""The cost of the hough backend's ``joint_lines`` option, side by side in one run.
 
 Run with ``make benchmarks`` (or ``pytest tests/benchmarks/test_lane_joints_speed.py``). The frames are the
 three TuSimple dev stills (concrete joints: the option acts there) and the first 60 frames of
-``autobahn_test4.mp4`` (tar seams: it must not act there). ``extra_info`` holds ms per frame.
+``autobahn_test4.mp4`` (tar seams: it must not act there). ``test_hough_find_per_frame`` times the backend's
+``find`` with the option off (the default) and on; ``test_joint_lines_added_cost`` times only what the option adds
+(:func:`~videodrive.envs.perception.joints.with_joints` on the arguments the backend hands it, frame by frame)
+against ``find`` with it off, timed in alternate rounds of the same test. ``extra_info`` holds ms per frame.
 """
 
 from __future__ import annotations
 
 import itertools
+import time
 from pathlib import Path
+from typing import Any
 
 import cv2
+import numpy as np
 import pytest
 
 from videodrive.envs import video_io
+from videodrive.envs.perception import joints
 from videodrive.envs.perception.base import Backends
 
 pytestmark = pytest.mark.shared
@@ -26,11 +33,62 @@ def frames(shared_data: Path) -> list:
     return stills + clip
 
 
-@pytest.mark.parametrize("joint_lines", [False, True])
-def test_hough_find_per_frame(benchmark, frames, joint_lines):
+def _lanes(joint_lines: bool, frames: list) -> Any:
+    """A prepared hough backend at w = 224 (no crop) with ``joint_lines`` set."""
     lanes = Backends.build({"lanes": {"name": "hough", "joint_lines": joint_lines}}, 224).lanes
     lanes.prepare({"source_size": [frames[-1].shape[1], frames[-1].shape[0]], "crop": None})
+    return lanes
+
+
+@pytest.fixture(scope="module")
+def joint_calls(frames: list) -> list[tuple[tuple, dict]]:
+    """The arguments the hough backend hands ``joints.with_joints`` on each frame (recorded once, segments copied:
+    the backend shifts the returned rows in place)."""
+    calls: list[tuple[tuple, dict]] = []
+    real = joints.with_joints
+
+    def record(segments: np.ndarray, *args: Any, **kwargs: Any) -> np.ndarray:
+        calls.append(((segments.copy(), *args), kwargs))
+        return real(segments, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(joints, "with_joints", record)
+        lanes = _lanes(True, frames)
+        for f in frames:
+            lanes.find(f)
+    assert len(calls) == len(frames)
+    return calls
+
+
+@pytest.mark.parametrize("joint_lines", [False, True])
+def test_hough_find_per_frame(benchmark, frames, joint_lines):
+    lanes = _lanes(joint_lines, frames)
     benchmark.pedantic(lambda: [lanes.find(f) for f in frames], rounds=3, iterations=1, warmup_rounds=1)
     ms = 1e3 * benchmark.stats.stats.median / len(frames)
     benchmark.extra_info.update({"frames": len(frames), "ms_per_frame": round(ms, 2), "joint_lines": joint_lines})
     print(f"\nhough find, joint_lines={joint_lines}: {ms:.1f} ms/frame over {len(frames)} frames")
+
+
+def test_joint_lines_added_cost(benchmark, frames, joint_calls):
+    """What joint_lines adds to a frame, and that as a share of ``find`` with it off (a pass of each in turn)."""
+    lanes = _lanes(False, frames)
+    off: list[float] = []
+
+    def find_off() -> None:  # pedantic's setup: run (untimed by the benchmark) before each timed round
+        t0 = time.perf_counter()
+        for f in frames:
+            lanes.find(f)
+        off.append(time.perf_counter() - t0)
+
+    def added() -> None:
+        for args, kwargs in joint_calls:
+            joints.with_joints(*args, **kwargs)
+
+    benchmark.pedantic(added, setup=find_off, rounds=5, iterations=1, warmup_rounds=1)
+    joint_ms = 1e3 * benchmark.stats.stats.median / len(frames)
+    off_ms = 1e3 * float(np.median(off)) / len(frames)
+    benchmark.extra_info.update({
+        "frames": len(frames), "joints_ms_per_frame": round(joint_ms, 2), "find_off_ms_per_frame": round(off_ms, 2),
+        "added_share": round(joint_ms / off_ms, 3),
+    })
+    print(f"\njoint_lines adds {joint_ms:.2f} ms/frame to find's {off_ms:.1f} ms/frame off ({joint_ms / off_ms:.1%})")
