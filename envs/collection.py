@@ -10,15 +10,14 @@ training chunks uniformly (:func:`draw_train_chunk`).
 
 Everything here is a pure function of names, paths and frame counts except :func:`resolve_clips` and
 :func:`probe_clips`, which look at the files — and both run before any perception, so bad input is refused
-before a cache is built — and :func:`perception_progress`, the one progress bar over the clips that still
-have to be perceived.
+before a cache is built — and :func:`open_clips`, which opens their caches (perceiving, under one progress bar, the clips
+that have none yet).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -30,7 +29,7 @@ from tqdm import tqdm
 from videodrive.envs.cache import LaneTable, PerceptionCache
 from videodrive.envs.chunks import make_chunks, split_chunks
 from videodrive.envs.errors import ConfigError, VideoError, VideoNotFoundError
-from videodrive.envs.sources import SYNTHETIC_PREFIX, VIDEO_SUFFIXES, existing_cache
+from videodrive.envs.sources import SYNTHETIC_PREFIX, VIDEO_SUFFIXES, existing_cache, open_source
 
 #: What ``video=`` may be: one clip (a path or ``synthetic:<scenario>``), a list of them, or a folder.
 VideoSpec = str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
@@ -159,24 +158,22 @@ def probe_clips(clips: Sequence[ClipSource]) -> None:
             )
 
 
-@contextmanager
-def perception_progress(
+def open_clips(
     clips: Sequence[ClipSource], perception: Any, w: int, cache_dir: str | os.PathLike[str] | None
-) -> Iterator[tqdm | None]:
-    """One progress bar (stderr) over the frames of the collection's video clips that have no perception cache
-    yet, for :func:`~videodrive.envs.sources.open_source` to advance as it perceives them in turn; None when
-    every clip has its cache (nothing is shown then)."""
+) -> list[PerceptionCache]:
+    """Every clip's perception cache, in order: an existing one opened once, the rest perceived in turn under one
+    progress bar (stderr) over all their frames (none shown when every clip has its cache)."""
     from videodrive.envs import video_io
 
-    missing = [clip for clip in clips if not (isinstance(clip.source, str) and clip.source.startswith(SYNTHETIC_PREFIX))
-               and existing_cache(clip.source, perception, w=w, cache_dir=cache_dir) is None]
-    if not missing:
-        yield None
-        return
-    total = sum(int(video_io.video_info(clip.source)["container_frames"] or 0) for clip in missing)
+    synthetic = [isinstance(c.source, str) and c.source.startswith(SYNTHETIC_PREFIX) for c in clips]
+    found = [None if syn else existing_cache(c.source, perception, w=w, cache_dir=cache_dir)
+             for c, syn in zip(clips, synthetic)]
+    missing = [c for c, syn, f in zip(clips, synthetic, found) if not syn and f is None]
+    total = sum(int(video_io.video_info(c.source)["container_frames"] or 0) for c in missing)
     with tqdm(desc=f"perceive {len(missing)} of {len(clips)} clips", unit="frame", total=total or None,
-              dynamic_ncols=True) as bar:
-        yield bar
+              dynamic_ncols=True, disable=not missing) as bar:
+        return [f if f is not None else open_source(c.source, perception, w=w, cache_dir=cache_dir, bar=bar)
+                for c, f in zip(clips, found)]
 
 
 def clip_indices(names: Sequence[str], wanted: Sequence[str | os.PathLike[str]], key: str) -> list[int]:

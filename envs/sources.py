@@ -84,17 +84,16 @@ def open_source(
     found = existing_cache(video, perception, w=w, cache_dir=root)
     if found is not None:
         return found
-    if perception != "auto" or not Path(video).is_file():  # a missing file raises its clear error in build_cache
-        return build_cache(video, MODEL_FREE_PERCEPTION if perception == "auto" else perception, w=w,
-                           cache_dir=root, bar=bar)
-    cache = build_cache(video, MODEL_FREE_PERCEPTION, w=w, cache_dir=root, bar=bar)  # a bad video raises here
-    warnings.warn(
-        f"{video} had no perception cache yet: built one with the model-free backends (Hough lanes, "
-        "ground-plane depth) and no object detector, so nothing can be hit; run `videodrive perceive VIDEO "
-        "--detector MODEL.onnx` or pass perception={'objects': {'name': 'yolo', 'model': ...}, ...} for boxes",
-        PerceptionWarning,
-        stacklevel=3,
-    )
+    # a missing or bad video raises its clear error in build_cache, before any warning
+    cache = build_cache(video, MODEL_FREE_PERCEPTION if perception == "auto" else perception, w=w, cache_dir=root, bar=bar)
+    if perception == "auto":
+        warnings.warn(
+            f"{video} had no perception cache yet: built one with the model-free backends (Hough lanes, "
+            "ground-plane depth) and no object detector, so nothing can be hit; run `videodrive perceive VIDEO "
+            "--detector MODEL.onnx` or pass perception={'objects': {'name': 'yolo', 'model': ...}, ...} for boxes",
+            PerceptionWarning,
+            stacklevel=3,
+        )
     return cache
 
 

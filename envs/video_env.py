@@ -10,7 +10,6 @@ and the agent's intersection with the detected objects. All the maths lives in
 from __future__ import annotations
 
 import os
-from contextlib import nullcontext
 from typing import Any
 
 import gymnasium as gym
@@ -74,13 +73,11 @@ class VideoDriveEnv(gym.Env):
         self.w: int = c["w"]
         self.f_max: int = c["f_max"]
         self.y_agent = mdp.agent_row(self.w, c["agent_height"])
-        with (collection.perception_progress(clips, c["perception"], c["w"], c["cache_dir"])
-              if collection.is_collection(video) else nullcontext()) as bar:  # one bar over a collection's clips
-            self._clips = [
-                ClipTables.of(open_source(clip.source, c["perception"], w=c["w"], cache_dir=c["cache_dir"], bar=bar),
-                              self.y_agent)
-                for clip in clips
-            ]
+        if collection.is_collection(video):  # each clip's cache opened once, the missing ones under one bar
+            caches = collection.open_clips(clips, c["perception"], c["w"], c["cache_dir"])
+        else:
+            caches = [open_source(clips[0].source, c["perception"], w=c["w"], cache_dir=c["cache_dir"])]
+        self._clips = [ClipTables.of(cache, self.y_agent) for cache in caches]
         self._move = mdp.MOTIONS[c["motion"]]
         self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
 
