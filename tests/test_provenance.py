@@ -85,8 +85,6 @@ def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
     assert claims[0] == claims[1]
 
 
-@pytest.mark.xfail(strict=True, reason="results/default was made with perception objects `yolo` version 2 (and "
-                   "lanes `hough` version 4); rerun `make bench BENCH_RESULTS=results/default`, then drop this mark")
 def test_the_committed_store_was_made_by_this_code():
     store = ResultStore(REPO / "results" / "default")
     assert store_notes(run.config() for run in store.runs()) == []

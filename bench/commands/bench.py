@@ -14,6 +14,7 @@ Every name (profile, profile key, env, agent, preset, executor) is checked befor
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -64,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "which runs differ in config and which are bitwise identical (markdown on stdout; exit "
                         "status 1 when a cell differs)")
     r.add_argument("--output", type=Path, default=None, help="with --compare: also write the comparison to this file")
+    r.add_argument("--readme", type=Path, default=None, metavar="README.md",
+                   help="also rewrite the Results block of this README (between its `<!-- videodrive report: "
+                        "results -->` markers) from the same store: run facts, Table 1, the claims' verdicts")
     r.set_defaults(func=report)
 
 
@@ -93,15 +97,17 @@ def run(args: argparse.Namespace) -> int:
 def report(args: argparse.Namespace) -> int:
     if args.compare is not None:
         return compare(*args.compare, args.output, args.preset)
-    return write(args.results, args.reports, args.preset, args.strict)
+    return write(args.results, args.reports, args.preset, args.strict, args.readme)
 
 
-def write(results: Path, reports: Path, preset: str | None, strict: bool = False) -> int:
+def write(results: Path, reports: Path, preset: str | None, strict: bool = False, readme: Path | None = None) -> int:
     """Write the report of the store at ``results`` into ``reports``, after saying which runs are damaged (with
-    ``strict``: refusing them) and how the store's record differs from this code."""
+    ``strict``: refusing them) and how the store's record differs from this code; with ``readme``, also that
+    README's Results block (:mod:`videodrive.bench.readme`)."""
     from videodrive.bench.provenance import store_notes
     from videodrive.bench.store import ResultStore, StoreError
-    from videodrive.bench.tables import write_reports
+    from videodrive.bench.readme import readme_ready, update_readme
+    from videodrive.bench.tables import load_grid, write_reports
 
     store = ResultStore(results)
     damaged = check_seals(store)
@@ -109,8 +115,14 @@ def write(results: Path, reports: Path, preset: str | None, strict: bool = False
         raise StoreError(f"{len(damaged)} run(s) of {results} no longer match their seal (see the warnings above); "
                          "delete their directories and rerun them with `videodrive bench --resume`, or report "
                          "without --strict to count them as failed")
+    if readme is not None:
+        readme_ready(readme)  # a README without its markers fails before any report file is written
     for path in write_reports(store, reports, preset=preset):
         print(f"wrote {path}")
+    if readme is not None:
+        grid = load_grid(store, preset=preset)
+        changed = update_readme(readme, grid, os.path.relpath(reports, readme.resolve().parent))
+        print(f"{'wrote' if changed else 'unchanged:'} the Results block of {readme}")
     damaged_keys = {run.key for run, _ in damaged}
     for note in store_notes(run.config() for run in store.runs() if run.key not in damaged_keys):
         print(f"note: {note}; see {Path(reports) / 'bench.md'}")

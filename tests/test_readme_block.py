@@ -1,0 +1,82 @@
+"""`videodrive report --readme README.md` rewrites the README's Results block from the store (and nothing else of
+the file), so the README's quoted Table 1 and claims are the tool's, not a hand copy."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from helpers.sealed_store import SEEDS, add_run, make_store
+
+from videodrive.bench.cli import main
+from videodrive.bench.readme import BEGIN, END, readme_ready
+from videodrive.bench.tables import claims, load_grid
+from videodrive.envs.errors import ConfigError
+
+REPO = Path(__file__).resolve().parents[1]
+README = f"# A project\n\nIntro, kept.\n\n## Results\n\n{BEGIN}\nstale numbers\n{END}\n\nAfter, kept.\n"
+
+
+def report(store, reports: Path, readme: Path) -> int:
+    return main(["report", "--results", str(store.root), "--reports", str(reports), "--readme", str(readme)])
+
+
+def test_the_block_is_the_stores_table1_and_claims_and_the_rest_is_kept(tmp_path):
+    store = make_store(tmp_path / "store")
+    readme = tmp_path / "README.md"
+    readme.write_text(README)
+    assert report(store, tmp_path / "reports", readme) == 0
+    text = readme.read_text()
+    head, block, tail = re.split(re.escape(BEGIN) + "|" + re.escape(END), text)
+    assert head == "# A project\n\nIntro, kept.\n\n## Results\n\n" and tail == "\n\nAfter, kept.\n"
+    assert "stale numbers" not in block
+    table1 = (tmp_path / "reports" / "table1.md").read_text()
+    # every cell of the block is the full table's mean ± std, rounded to one decimal
+    full = dict(re.findall(r"\| (\S+) \| (-?[\d.]+ ± [\d.]+)<br>", table1))
+    for env, cell in re.findall(r"\| (\S+) \| (-?[\d.]+ ± [\d.]+) \|", block):
+        mean, std = (float(x) for x in full[env].split(" ± "))
+        assert cell == f"{mean:.1f} ± {std:.1f}"
+    assert re.search(r"\| TorcsOval \| -?[\d.]+ ± [\d.]+ \| -?[\d.]+ ± [\d.]+ \|", block)
+    for verdict in claims(load_grid(store)):
+        assert f"- {verdict.claim}: **{verdict.verdict}**" in block
+    assert f"seeds {list(SEEDS)}" in block and "](reports/table1.md)" in block
+    # the same store again: the file is not touched
+    before = readme.stat().st_mtime_ns
+    assert report(store, tmp_path / "reports", readme) == 0
+    assert readme.read_text() == text and readme.stat().st_mtime_ns == before
+
+
+def test_a_changed_store_changes_the_block(tmp_path):
+    store = make_store(tmp_path / "store")
+    readme = tmp_path / "README.md"
+    readme.write_text(README)
+    report(store, tmp_path / "reports", readme)
+    first = readme.read_text()
+    add_run(store, "TorcsOval-v0", "pg-ma", 0, values=[100.0] * 8)  # overwrite one seed with a high curve
+    report(store, tmp_path / "reports", readme)
+    assert readme.read_text() != first
+
+
+@pytest.mark.parametrize("text", ["# no markers\n", f"{END}\n{BEGIN}\n", f"{BEGIN}\n{BEGIN}\n{END}\n"])
+def test_a_readme_without_its_markers_is_one_clear_error_before_any_report(tmp_path, capsys, text):
+    store = make_store(tmp_path / "store")
+    readme = tmp_path / "README.md"
+    readme.write_text(text)
+    assert report(store, tmp_path / "reports", readme) == 2
+    err = capsys.readouterr().err
+    assert err.count("error:") == 1 and f"--readme {readme}: it must hold the lines" in err
+    assert readme.read_text() == text and not (tmp_path / "reports").exists()
+
+
+def test_a_missing_readme_is_one_clear_error(tmp_path, capsys):
+    assert report(make_store(tmp_path / "store"), tmp_path / "reports", tmp_path / "nope.md") == 2
+    assert "nope.md: no such file" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="no such file"):
+        readme_ready(tmp_path / "nope.md")
+
+
+def test_the_repository_readme_has_its_block_and_make_report_writes_it():
+    text = (REPO / "README.md").read_text()
+    assert text.count(BEGIN) == 1 and text.count(END) == 1
+    assert "--readme README.md" in (REPO / "Makefile").read_text()
