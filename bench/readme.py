@@ -43,8 +43,7 @@ def results_block(grid: Grid, reports: str) -> str:
         cells = []
         for agent in grid.agents:
             runs = [r.rewards for r in grid.finished(env, agent) if r.rewards]
-            s = stats.summarise_cell(runs, grid.window) if runs else None
-            cells.append(f"{s.mean:.1f} ± {s.std:.1f}" if s else MISSING)
+            cells.append("{:.1f} ± {:.1f}".format(*stats.pooled_mean_std(runs, grid.window)) if runs else MISSING)
         lines.append(f"| {env_label(env)} | " + " | ".join(cells) + " |")
     lines += ["", f"The paper's §7 claims on this store ([`{reports}/claims.md`]({reports}/claims.md) has each test "
               "and its p-values):", ""]

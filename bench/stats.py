@@ -55,14 +55,19 @@ def seed_interval(per_seed: Sequence[float], statistic=iqm, confidence: float = 
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+def pooled_mean_std(runs: Sequence[Sequence[float]], window: int) -> tuple[float, float]:
+    """The paper's statistic: mean and std (ddof = 1; 0 for one episode) of the last ``window`` training rewards of
+    every seed's run, pooled."""
+    pooled = np.concatenate([last_window(r, window) for r in runs if len(r)])
+    return float(pooled.mean()), float(pooled.std(ddof=1)) if len(pooled) > 1 else 0.0
+
+
 def summarise_cell(runs: Sequence[Sequence[float]], window: int) -> CellSummary:
     """Table 1's cell from the training rewards of each seed's run."""
     tails = [last_window(r, window) for r in runs if len(r)]
-    pooled = np.concatenate(tails)
     per_seed = [float(t.mean()) for t in tails]
     low, high = seed_interval(per_seed)
-    return CellSummary(float(pooled.mean()), float(pooled.std(ddof=1)) if len(pooled) > 1 else 0.0, iqm(per_seed),
-                       low, high, len(tails), len(pooled))
+    return CellSummary(*pooled_mean_std(runs, window), iqm(per_seed), low, high, len(tails), sum(map(len, tails)))
 
 
 @dataclass(frozen=True)
