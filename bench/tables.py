@@ -438,9 +438,12 @@ def _describe(label: str, c: stats.Comparison) -> str:
     return f"- {label}: {c.a_mean:.3f} vs {c.b_mean:.3f}; {p}"
 
 
-def _pairwise(grid: Grid, pairs: Iterable[tuple[str, str]], score) -> list[tuple[str, stats.Comparison]]:
+def _pairwise(grid: Grid, pairs: Iterable[tuple[str, str]], score,
+              envs: Sequence[str] | None = None) -> list[tuple[str, stats.Comparison]]:
+    """Each pair's :func:`stats.compare` of ``score(env, agent)`` per env of ``envs`` (default: the grid's), where
+    both sides have a score."""
     out = []
-    for env in grid.envs:
+    for env in grid.envs if envs is None else envs:
         for a, b in pairs:
             sa, sb = score(env, a), score(env, b)
             if sa and sb:
@@ -488,10 +491,12 @@ def claims(grid: Grid) -> list[Verdict]:
     def unseen(env: str, agent: str) -> list[float]:
         return per_frame(env, agent, "unseen_frames")
 
-    general = _pairwise(grid, [(l, b) for l in learners for b in BASELINES], unseen)
+    # Chunks of a road the agent trained on; a collection that holds a whole clip out is Table 3's claim, below.
+    chunk_envs = [env for env in grid.envs if env not in generalisation_envs(grid)]
+    general = _pairwise(grid, [(l, b) for l in learners for b in BASELINES], unseen, chunk_envs)
     gaps = [(f"{env_label(env)}: {display_name(l)} unseen vs seen frames",
              stats.compare(unseen(env, l), per_frame(env, l, "seen_frames")))
-            for env in grid.envs for l in learners if unseen(env, l) and per_frame(env, l, "seen_frames")]
+            for env in chunk_envs for l in learners if unseen(env, l) and per_frame(env, l, "seen_frames")]
     verdict = verdict_of(general)
     gap_reversed = sum(c.p_less is not None and c.p_less < ALPHA for _, c in gaps)
     if verdict == "reproduced" and gap_reversed:
@@ -502,7 +507,8 @@ def claims(grid: Grid) -> list[Verdict]:
         "episode on the frames of the unseen test chunks (in no train chunk): each learner against the random and the "
         "intelligent agent on the same frames; and the generalisation gap, each learner's mean step reward on those "
         "unseen frames against the frames its train chunks cover (a gap significant in at least half the learners "
-        "and envs makes the claim not reproduced, in fewer inconclusive)",
+        "and envs makes the claim not reproduced, in fewer inconclusive). Collections that hold a whole clip out are "
+        "left to the next claim (Table 3)",
         ([_describe(l, c) for l, c in general] or ["- no test episode with unseen test chunks in the store"])
         + ["generalisation gap (unseen vs seen frames):"]
         + ([_describe(l, c) for l, c in gaps] or ["- no test episode records its seen frames (stores before issue 16), or each played a clip held out whole"])))

@@ -263,6 +263,16 @@ def test_a_store_without_held_out_clips_has_no_table3_and_no_such_claim(tmp_path
     assert 'id="table3"' not in (out / "index.html").read_text()
 
 
+def test_a_held_out_clip_is_not_counted_as_unseen_test_chunks(tmp_path):
+    """A held-out clip's frames are all unseen, but they are Table 3's claim: the paper's chunk claim tests only
+    the envs whose test chunks come from the road the agent trained on (here, none)."""
+    store = _held_out_store(tmp_path / "s", {"pg-ma": 8.0, "random": 1.0, "intelligent": 4.0})
+    (chunks,) = [v for v in claims(load_grid(store)) if v.claim == "The agents generalise to unseen test chunks"]
+    assert chunks.verdict == "inconclusive" and not any("videos without" in line for line in chunks.lines), chunks.lines
+    assert "- no test episode with unseen test chunks in the store" in chunks.lines
+    assert _claim(store).verdict == "reproduced"
+
+
 # ------------------------------------------------------------ end to end
 def test_bench_then_report_on_a_synthetic_collection_gives_table3(tmp_path, session_cache):
     profile = tmp_path / "tiny.toml"
