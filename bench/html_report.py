@@ -233,8 +233,10 @@ def replay_side(run: RunData, title: str, out: Path, cache_dir: str | os.PathLik
         return side
     source = replay.clip_source(spec, data)
     if source is None:
-        side.note, side.ok = (f"The clip {Path(spec).name} is not on this machine: put it in the data folder's videos/ "
-                              "($VIDEODRIVE_DATA) and run `videodrive report` again."), False
+        missing = replay.missing_clips(spec, data)
+        what = f"The clip {missing[0]} is" if len(missing) == 1 else f"The clips {', '.join(missing)} are"
+        side.note, side.ok = (f"{what} not on this machine: put {'it' if len(missing) == 1 else 'them'} in the data "
+                              "folder's videos/ ($VIDEODRIVE_DATA) and run `videodrive report` again."), False
         return side
     stem = out / MEDIA / f"replay-{slug(run.key.env)}-{run.key.agent}-seed-{run.key.seed}"
     try:

@@ -103,6 +103,14 @@ def clip_source(env_spec: str, data: Path | None) -> str | None:
     return env_spec if parsed.kind == "synthetic" else locate(env_spec, data)
 
 
+def missing_clips(env_spec: str, data: Path | None) -> list[str]:
+    """The file names of the clips (or folders) of a stored ``env_spec`` that :func:`clip_source` finds nowhere
+    here: the env's own clip, or each missing one of a collection."""
+    parsed = parse_env_spec(env_spec)
+    sources = parsed.collection.sources if parsed.collection is not None else (env_spec,)
+    return [Path(s).name for s in sources if clip_source(s, data) is None]
+
+
 def stored_actions(test: dict[str, Any]) -> list[tuple[int, int]]:
     """The test episode's actions; :class:`NoActions` when the store has none."""
     actions = test.get("step_actions")

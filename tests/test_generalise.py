@@ -24,6 +24,7 @@ from videodrive.envs.paths import Found
 
 NIGHT = "clips:videos?split=clip&test_clips=night"
 DESERT = "clips:videos?split=clip&test_clips=desert"
+GONE = "gone-clip"
 CLAIM = "A learner trained on other clips beats random and intelligent on an unseen one"
 
 
@@ -271,6 +272,17 @@ def test_a_held_out_clip_is_not_counted_as_unseen_test_chunks(tmp_path):
     assert chunks.verdict == "inconclusive" and not any("videos without" in line for line in chunks.lines), chunks.lines
     assert "- no test episode with unseen test chunks in the store" in chunks.lines
     assert _claim(store).verdict == "reproduced"
+
+
+def test_the_report_names_the_missing_clip_of_a_collection(tmp_path):
+    """A collection whose clip is not here: the replay note names that clip's file, not the collection's spec."""
+    from videodrive.bench.replay import clip_source, missing_clips
+
+    spec = f"clips:synthetic:straight-day,{tmp_path / 'gone.mp4'},/nowhere/also.mp4?split=clip&test_clips=gone"
+    assert clip_source(spec, None) is None
+    assert missing_clips(spec, None) == ["gone.mp4", "also.mp4"]
+    assert missing_clips(f"/nowhere/{GONE}.mp4", None) == [f"{GONE}.mp4"]
+    assert missing_clips("synthetic:curved-day", None) == []
 
 
 # ------------------------------------------------------------ end to end
