@@ -31,9 +31,11 @@ WORKERS ?= 2
 bench: install
 	$(BIN)/videodrive bench --profile default --workers $(WORKERS) --resume --results $(BENCH_RESULTS) --reports reports
 
-## report: regenerate reports/ (and the README's Results block) from the committed result store without running anything
+## report: regenerate reports/ and reports/generalise/ (and the README's blocks of them) from the committed result stores
+## without running anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
+	$(BIN)/videodrive report --results results/generalise --reports reports/generalise --readme README.md
 
 ## paper-fast: the paper's 1500 episodes on the fast preset (hours): resumes results/paper-fast, so run it in slices
 ## (stop it at any point; commit the finished runs, and its reports/paper-fast/ only once the grid is complete)

@@ -1,13 +1,17 @@
-"""The README's Results block, written by ``videodrive report --readme README.md`` from the same grid as the reports.
+"""The README's quoted results, written by ``videodrive report --readme README.md`` from the same grid as the reports.
 
-A README quotes the committed tables; copied by hand, the quote drifts from them. The block between the two
-markers below is therefore the tool's: the store's facts (profile, preset, seeds, episodes, runs, run time), Table 1
-in its compact form (mean ± std, one decimal; the full table with the IQM intervals is ``reports/table1.md``) and
-the verdict of each §7 claim. Everything outside the markers is the author's and is left as it is::
+A README quotes the committed tables; copied by hand, the quote drifts from them. So each store's quote is a block
+of the tool's, between two markers named after the store's profile, and everything outside the markers is the
+author's and is left as it is::
 
-    <!-- videodrive report: results -->
-    … written by the tool …
-    <!-- /videodrive report: results -->
+    <!-- videodrive report: default -->
+    … written by the tool from a store of the default profile …
+    <!-- /videodrive report: default -->
+
+A block holds the store's facts (profile, preset, seeds, episodes, runs, run time), its main table in compact form
+(mean ± std, one decimal; the full tables with the IQM intervals are in the reports folder) and the verdict of each
+claim. The main table is Table 3 for a store whose collections hold a clip out (the ``generalise`` profile), else
+Table 1.
 """
 
 from __future__ import annotations
@@ -18,23 +22,29 @@ from videodrive.agents import display_name
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
 from videodrive.bench.store import write_atomically
-from videodrive.bench.tables import MISSING, Grid, claims
+from videodrive.bench.tables import (MISSING, Grid, claims, generalisation_envs, per_seed_unseen_clip, table3_rows,
+                                     video_frame_counts)
 from videodrive.envs.errors import ConfigError
 
-BEGIN = "<!-- videodrive report: results -->"
-END = "<!-- /videodrive report: results -->"
+
+def block_name(grid: Grid) -> str:
+    """The name of the store's block: its profile's (``+``-joined if the store mixes profiles)."""
+    return "+".join(grid.facts()["profiles"])
 
 
-def results_block(grid: Grid, reports: str) -> str:
-    """The block's text (without the markers): the store's facts, Table 1 compact, the claims' verdicts; links
-    point into ``reports`` (the reports folder as the README sees it)."""
-    f = grid.facts()
-    episodes = sorted({int(r.config["episodes"]) for r in grid.runs if r.config.get("episodes") is not None})
-    lines = [f"*Written by `videodrive report` from the result store: profile {', '.join(f['profiles'])}, preset "
-             f"{', '.join(f['presets']) or '—'}, seeds {f['seeds']}, {'/'.join(map(str, episodes)) or '?'} training "
-             f"episodes per run; {f['finished']} of {f['runs']} runs finished, {f['failed']} failed; "
-             f"{f['wall_s'] / 3600:.2f} h summed over the runs.*", "",
-             f"Table 1 (training reward over the last {grid.window} episodes, mean ± std of the pooled episodes of "
+def markers(name: str) -> tuple[str, str]:
+    """The opening and closing marker lines of the block ``name``."""
+    return f"<!-- videodrive report: {name} -->", f"<!-- /videodrive report: {name} -->"
+
+
+def mean_std(runs: list[list[float]], window: int) -> str:
+    """``mean ± std`` to one decimal of :func:`stats.pooled_mean_std` (never ``-0.0``)."""
+    return " ± ".join(f"{x:.1f}".replace("-0.0", "0.0", 1) if abs(x) < 0.05 else f"{x:.1f}"
+                      for x in stats.pooled_mean_std(runs, window))
+
+
+def table1_lines(grid: Grid, reports: str) -> list[str]:
+    lines = [f"Table 1 (training reward over the last {grid.window} episodes, mean ± std of the pooled episodes of "
              f"every seed; [`{reports}/table1.md`]({reports}/table1.md) adds the IQM over seeds with its 95 % "
              "bootstrap interval):", "",
              "| env | " + " | ".join(display_name(a) for a in grid.agents) + " |",
@@ -43,37 +53,69 @@ def results_block(grid: Grid, reports: str) -> str:
         cells = []
         for agent in grid.agents:
             runs = [r.rewards for r in grid.finished(env, agent) if r.rewards]
-            cells.append("{:.1f} ± {:.1f}".format(*stats.pooled_mean_std(runs, grid.window)) if runs else MISSING)
+            cells.append(mean_std(runs, grid.window) if runs else MISSING)
         lines.append(f"| {env_label(env)} | " + " | ".join(cells) + " |")
-    lines += ["", f"The paper's §7 claims on this store ([`{reports}/claims.md`]({reports}/claims.md) has each test "
-              "and its p-values):", ""]
+    return lines
+
+
+def table3_lines(grid: Grid, reports: str) -> list[str]:
+    lines = ["Table 3 (test reward per 100 frames of the held-out clip, mean ± std over seeds; "
+             f"[`{reports}/table3.md`]({reports}/table3.md) adds the IQM over seeds with its 95 % bootstrap "
+             "interval):", "",
+             "| held-out clip | frames | " + " | ".join(display_name(a) for a in grid.agents) + " |",
+             "|---" * (len(grid.agents) + 2) + "|"]
+    for env, name in table3_rows(grid).items():
+        cells = []
+        for agent in grid.agents:
+            per_seed = [[v] for v in per_seed_unseen_clip(grid, env, agent)]  # one value a seed, as in Table 3
+            cells.append(mean_std(per_seed, 1) if per_seed else MISSING)
+        frames = "/".join(map(str, video_frame_counts(grid, env))) or "n/a"
+        lines.append(f"| {name} | {frames} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def results_block(grid: Grid, reports: str) -> str:
+    """The block's text (without the markers): the store's facts, its main table compact, the claims' verdicts;
+    links point into ``reports`` (the reports folder as the README sees it)."""
+    f = grid.facts()
+    episodes = sorted({int(r.config["episodes"]) for r in grid.runs if r.config.get("episodes") is not None})
+    lines = [f"*Written by `videodrive report` from the result store: profile {', '.join(f['profiles'])}, preset "
+             f"{', '.join(f['presets']) or '—'}, seeds {f['seeds']}, {'/'.join(map(str, episodes)) or '?'} training "
+             f"episodes per run; {f['finished']} of {f['runs']} runs finished, {f['failed']} failed; "
+             f"{f['wall_s'] / 3600:.2f} h summed over the runs.*", ""]
+    lines += table3_lines(grid, reports) if generalisation_envs(grid) else table1_lines(grid, reports)
+    lines += ["", f"The claims on this store ([`{reports}/claims.md`]({reports}/claims.md) has each test and its "
+              "p-values):", ""]
     lines += [f"- {v.claim}: **{v.verdict}**" for v in claims(grid)]
     return "\n".join(lines)
 
 
-def readme_ready(readme: Path) -> tuple[str, str]:
-    """The text of ``readme`` before :data:`BEGIN` and after :data:`END`.
+def readme_ready(readme: Path, name: str) -> tuple[str, str]:
+    """The text of ``readme`` before and after the block ``name``.
 
-    :raises ConfigError: the file is missing, or does not hold each marker exactly once, in order.
+    :raises ConfigError: the file is missing, or does not hold each of the block's markers exactly once, in order.
     """
     if not readme.is_file():
         raise ConfigError(f"--readme {readme}: no such file; give the README that holds the results block")
+    begin, end = markers(name)
     text = readme.read_text()
-    if text.count(BEGIN) != 1 or text.count(END) != 1 or text.index(BEGIN) > text.index(END):
-        raise ConfigError(f"--readme {readme}: it must hold the lines {BEGIN!r} and {END!r} once each, in that "
-                          "order; put them where the tool's Results block goes")
-    head, rest = text.split(BEGIN, 1)
-    return head, rest.split(END, 1)[1]
+    if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
+        raise ConfigError(f"--readme {readme}: it must hold the lines {begin!r} and {end!r} once each, in that "
+                          f"order; put them where the {name} store's results go")
+    head, rest = text.split(begin, 1)
+    return head, rest.split(end, 1)[1]
 
 
 def update_readme(readme: Path, grid: Grid, reports: str) -> bool:
-    """Replace the block between :data:`BEGIN` and :data:`END` in ``readme`` with :func:`results_block`; True when
-    the file changed. The file is replaced whole in one step, so a failure leaves it as it was.
+    """Replace the store's block in ``readme`` (:func:`block_name`) with :func:`results_block`; True when the file
+    changed. The file is replaced whole in one step, so a failure leaves it as it was.
 
     :raises ConfigError: as :func:`readme_ready`.
     """
-    head, tail = readme_ready(readme)
-    new = f"{head}{BEGIN}\n{results_block(grid, reports)}\n{END}{tail}"
+    name = block_name(grid)
+    head, tail = readme_ready(readme, name)
+    begin, end = markers(name)
+    new = f"{head}{begin}\n{results_block(grid, reports)}\n{end}{tail}"
     if new == readme.read_text():
         return False
     write_atomically(readme, lambda tmp: tmp.write_text(new))

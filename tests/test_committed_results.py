@@ -10,7 +10,7 @@ import pytest
 
 from videodrive.agents import paper_learners
 from videodrive.bench import stats
-from videodrive.bench.readme import BEGIN, END, results_block
+from videodrive.bench.readme import markers, results_block
 from videodrive.bench.store import ResultStore
 from videodrive.bench.tables import load_grid
 
@@ -43,6 +43,6 @@ def test_the_learner_ends_above_random_on_every_real_clip(grid, clip, learner):
 
 
 def test_the_readme_quotes_the_store_as_the_tool_writes_it(grid):
-    text = (REPO / "README.md").read_text()
-    block = text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+    begin, end = markers("default")
+    block = (REPO / "README.md").read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
     assert block == results_block(grid, "reports"), "run `make report` to rewrite the README's Results block"

@@ -3,6 +3,7 @@ the file), so the README's quoted Table 1 and claims are the tool's, not a hand 
 
 from __future__ import annotations
 
+import csv
 import re
 from pathlib import Path
 
@@ -10,11 +11,12 @@ import pytest
 from helpers.sealed_store import SEEDS, add_run, make_store
 
 from videodrive.bench.cli import main
-from videodrive.bench.readme import BEGIN, END, readme_ready
+from videodrive.bench.readme import block_name, markers, mean_std, readme_ready
 from videodrive.bench.tables import claims, load_grid
 from videodrive.envs.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
+BEGIN, END = markers("hand")  # the profile of helpers.sealed_store
 README = f"# A project\n\nIntro, kept.\n\n## Results\n\n{BEGIN}\nstale numbers\n{END}\n\nAfter, kept.\n"
 
 
@@ -73,10 +75,39 @@ def test_a_missing_readme_is_one_clear_error(tmp_path, capsys):
     assert report(make_store(tmp_path / "store"), tmp_path / "reports", tmp_path / "nope.md") == 2
     assert "nope.md: no such file" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="no such file"):
-        readme_ready(tmp_path / "nope.md")
+        readme_ready(tmp_path / "nope.md", "hand")
 
 
-def test_the_repository_readme_has_its_block_and_make_report_writes_it():
+def test_the_repository_readme_has_its_blocks_and_make_report_writes_them():
     text = (REPO / "README.md").read_text()
-    assert text.count(BEGIN) == 1 and text.count(END) == 1
+    for profile in ("default", "generalise"):
+        begin, end = markers(profile)
+        assert text.count(begin) == 1 and text.count(end) == 1
     assert "--readme README.md" in (REPO / "Makefile").read_text()
+
+
+def test_a_store_with_held_out_clips_quotes_table3(tmp_path):
+    """The generalise store's block is Table 3 compact (mean ± std over seeds of the reward per 100 frames)."""
+    from test_generalise import _held_out_store
+
+    store = _held_out_store(tmp_path / "store", {"pg-ma": 8.0, "random": -0.02, "intelligent": 4.0})
+    name = block_name(load_grid(store))
+    begin, end = markers(name)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"x\n{begin}\n{end}\n")
+    assert report(store, tmp_path / "reports", readme) == 0
+    block = readme.read_text().split(begin)[1].split(end)[0]
+    table3 = {(r["clip"], r["agent"]): r for r in csv.DictReader(open(tmp_path / "reports" / "table3.csv"))}
+    assert "| held-out clip | frames | PG-MA | Random | Intelligent |" in block and "Table 1" not in block
+    for clip in ("night", "desert"):
+        row = next(line for line in block.splitlines() if line.startswith(f"| {clip} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        for agent, cell in zip(("PG-MA", "Random", "Intelligent"), cells[2:]):
+            mean, std = float(table3[clip, agent]["mean"]), float(table3[clip, agent]["std"])
+            assert cell == f"{mean:.1f} ± {std:.1f}".replace("-0.0 ", "0.0 "), (clip, agent, cell)
+    assert "-0.0" not in block
+
+
+def test_a_cell_near_zero_is_never_minus_zero():
+    assert mean_std([[-0.04, -0.02]], 2) == "0.0 ± 0.0"
+    assert mean_std([[-0.06, -0.06]], 2) == "-0.1 ± 0.0" and mean_std([[1.0, 2.0]], 2) == "1.5 ± 0.7"

@@ -66,8 +66,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "status 1 when a cell differs)")
     r.add_argument("--output", type=Path, default=None, help="with --compare: also write the comparison to this file")
     r.add_argument("--readme", type=Path, default=None, metavar="README.md",
-                   help="also rewrite the Results block of this README (between its `<!-- videodrive report: "
-                        "results -->` markers) from the same store: run facts, Table 1, the claims' verdicts")
+                   help="also rewrite this README's block of the store (between its `<!-- videodrive report: "
+                        "PROFILE -->` markers) from the same store: run facts, Table 1 (Table 3 for held-out "
+                        "clips), the claims' verdicts")
     r.set_defaults(func=report)
 
 
@@ -103,10 +104,10 @@ def report(args: argparse.Namespace) -> int:
 def write(results: Path, reports: Path, preset: str | None, strict: bool = False, readme: Path | None = None) -> int:
     """Write the report of the store at ``results`` into ``reports``, after saying which runs are damaged (with
     ``strict``: refusing them) and how the store's record differs from this code; with ``readme``, also that
-    README's Results block (:mod:`videodrive.bench.readme`)."""
+    README's block of the store (:mod:`videodrive.bench.readme`)."""
     from videodrive.bench.provenance import store_notes
     from videodrive.bench.store import ResultStore, StoreError
-    from videodrive.bench.readme import readme_ready, update_readme
+    from videodrive.bench.readme import block_name, readme_ready, update_readme
     from videodrive.bench.tables import load_grid, write_reports
 
     store = ResultStore(results)
@@ -115,14 +116,14 @@ def write(results: Path, reports: Path, preset: str | None, strict: bool = False
         raise StoreError(f"{len(damaged)} run(s) of {results} no longer match their seal (see the warnings above); "
                          "delete their directories and rerun them with `videodrive bench --resume`, or report "
                          "without --strict to count them as failed")
-    if readme is not None:
-        readme_ready(readme)  # a README without its markers fails before any report file is written
+    grid = load_grid(store, preset=preset) if readme is not None else None
+    if grid is not None and grid.runs:  # a README without the store's block fails before any report file is written
+        readme_ready(readme, block_name(grid))
     for path in write_reports(store, reports, preset=preset):
         print(f"wrote {path}")
     if readme is not None:
-        grid = load_grid(store, preset=preset)
         changed = update_readme(readme, grid, os.path.relpath(reports, readme.resolve().parent))
-        print(f"{'wrote' if changed else 'unchanged:'} the Results block of {readme}")
+        print(f"{'wrote' if changed else 'unchanged:'} the {block_name(grid)} block of {readme}")
     damaged_keys = {run.key for run, _ in damaged}
     for note in store_notes(run.config() for run in store.runs() if run.key not in damaged_keys):
         print(f"note: {note}; see {Path(reports) / 'bench.md'}")
