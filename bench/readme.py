@@ -39,8 +39,7 @@ def markers(name: str) -> tuple[str, str]:
 
 def mean_std(runs: list[list[float]], window: int) -> str:
     """``mean ± std`` to one decimal of :func:`stats.pooled_mean_std` (never ``-0.0``)."""
-    return " ± ".join(f"{x:.1f}".replace("-0.0", "0.0", 1) if abs(x) < 0.05 else f"{x:.1f}"
-                      for x in stats.pooled_mean_std(runs, window))
+    return " ± ".join(f"{0.0 if abs(x) < 0.05 else x:.1f}" for x in stats.pooled_mean_std(runs, window))
 
 
 def table1_lines(grid: Grid, reports: str) -> list[str]:

@@ -539,7 +539,11 @@ def write_claims(grid: Grid, out: Path) -> Path:
 def write_reports(store: ResultStore, out: str | os.PathLike[str], window: int | None = None,
                   preset: str | None = None) -> list[Path]:
     """Every report file from ``store`` (the learners of ``preset``, see :func:`load_grid`) into ``out``."""
-    grid = load_grid(store, window, preset)
+    return write_grid_reports(load_grid(store, window, preset), store, out)
+
+
+def write_grid_reports(grid: Grid, store: ResultStore, out: str | os.PathLike[str]) -> list[Path]:
+    """Every report file of ``grid`` (loaded from ``store`` by :func:`load_grid`) into ``out``."""
     out = Path(out)
     if not grid.runs:
         from videodrive.envs.errors import VideoDriveError

@@ -108,7 +108,7 @@ def write(results: Path, reports: Path, preset: str | None, strict: bool = False
     from videodrive.bench.provenance import store_notes
     from videodrive.bench.store import ResultStore, StoreError
     from videodrive.bench.readme import block_name, readme_ready, update_readme
-    from videodrive.bench.tables import load_grid, write_reports
+    from videodrive.bench.tables import load_grid, write_grid_reports
 
     store = ResultStore(results)
     damaged = check_seals(store)
@@ -116,10 +116,10 @@ def write(results: Path, reports: Path, preset: str | None, strict: bool = False
         raise StoreError(f"{len(damaged)} run(s) of {results} no longer match their seal (see the warnings above); "
                          "delete their directories and rerun them with `videodrive bench --resume`, or report "
                          "without --strict to count them as failed")
-    grid = load_grid(store, preset=preset) if readme is not None else None
-    if grid is not None and grid.runs:  # a README without the store's block fails before any report file is written
+    grid = load_grid(store, preset=preset)
+    if readme is not None and grid.runs:  # a README without the store's block fails before any report file is written
         readme_ready(readme, block_name(grid))
-    for path in write_reports(store, reports, preset=preset):
+    for path in write_grid_reports(grid, store, reports):
         print(f"wrote {path}")
     if readme is not None:
         changed = update_readme(readme, grid, os.path.relpath(reports, readme.resolve().parent))
