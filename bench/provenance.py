@@ -131,8 +131,8 @@ def _perception_differences(recorded: Mapping[str, Any] | None, spec: Any) -> li
         given = _backend_options(kind, spec.get(kind, "none"), name)
         derived = {"version", *cls.model_options, *(f"{k}_sha256" for k in cls.model_options)}
         for option in sorted((set(cls.defaults) | set(options)) - derived):
-            # an option a record lacks was off if the backend leaves it out of records while off (keyless_when_off)
-            was = _plain(options.get(option, cls.keyless_when_off.get(option, "(none)")))
+            # an option a record lacks: the value records made before the option had (added_options), if it is one
+            was = _plain(options.get(option, cls.added_options.get(option, "(none)")))
             default = _plain(given.get(option, cls.defaults.get(option, "(none)")))
             if was != default:
                 out.append(f"made with perception {kind} `{name}` option {option} = {was}, this code's is {default}")

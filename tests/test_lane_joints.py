@@ -120,19 +120,20 @@ def test_joint_lines_merges_collinear_pieces_and_finds_the_vanishing_row():
 
 
 # ------------------------------------------------------------------ the hough option
-def test_joint_lines_is_off_by_default_and_off_keeps_the_cache_key():
+def test_joint_lines_is_on_by_default_and_is_in_every_canonical_record():
     default = canonical_perception({"lanes": "hough"})
-    assert "joint_lines" not in default["lanes"] and default["lanes"]["version"] == 5
-    assert canonical_perception({"lanes": {"name": "hough", "joint_lines": False}}) == default
-    on = canonical_perception({"lanes": {"name": "hough", "joint_lines": True}})
-    assert on["lanes"]["joint_lines"] is True and on != default
-    assert Backends.build({"lanes": "hough"}, 224).lanes.options["joint_lines"] is False
+    assert default["lanes"]["joint_lines"] is True and default["lanes"]["version"] == 5
+    assert Backends.build({"lanes": "hough"}, 224).lanes.options["joint_lines"] is True
+    off = canonical_perception({"lanes": {"name": "hough", "joint_lines": False}})
+    assert off["lanes"]["joint_lines"] is False and off != default
+    assert canonical_perception(off) == off  # canonical again: a cache's record builds the backends it was made with
+    assert Backends.build(off, 224).lanes.options["joint_lines"] is False
 
 
 def test_bad_joint_lines_values_are_one_clear_error():
     with pytest.raises(ConfigError, match="joint_lines='yes' is invalid: it must be true or false"):
         Backends.build({"lanes": {"name": "hough", "joint_lines": "yes"}}, 224)
-    with pytest.raises(ConfigError, match="joint_lines=True needs paint_ratio > 0"):
+    with pytest.raises(ConfigError, match=r"joint_lines=True \(the default\) needs paint_ratio > 0: .* set joint_lines=false too"):
         Backends.build({"lanes": {"name": "hough", "joint_lines": True, "paint_ratio": 0}}, 224)
 
 
@@ -143,8 +144,8 @@ def _scores(frame: LL.LabelledFrame, lanes_per_frame: list[list[np.ndarray]], si
 
 
 @pytest.mark.shared
-def test_joint_lines_put_both_ego_lines_within_6px_on_the_dev_frames(shared_data: Path, tmp_path: Path):
-    spec = {"name": "hough", "joint_lines": True}
+def test_the_default_hough_puts_both_ego_lines_within_6px_on_the_dev_frames(shared_data: Path, tmp_path: Path):
+    spec = {"name": "hough"}  # joint_lines on: the default
     for frame in LL.load_labels(shared_data / "lanes_tusimple_dev"):
         bgr = cv2.imread(str(frame.image))
         size = (bgr.shape[1], bgr.shape[0])

@@ -37,7 +37,7 @@ def test_a_tar_seam_is_not_a_lane_line(shared_data):
     f = frame(video(shared_data, "autobahn_test4"), 0)
     seam_x = 530 * W / 1280  # where the seam meets the bottom of the frame (source x 530 of 1280)
     near = lambda lanes: [float(mdp.lane_x_at_row(lane, 214.0)) for lane in lanes]  # noqa: E731
-    without = near(make_backend("lanes", {"name": "hough", "paint_ratio": 0}, W).find(f))
+    without = near(make_backend("lanes", {"name": "hough", "paint_ratio": 0, "joint_lines": False}, W).find(f))
     assert any(abs(x - seam_x) < 10 for x in without)  # the old detector took the seam
     found = make_backend("lanes", "hough", W).find(f)
     xs = near(found)

@@ -49,8 +49,8 @@ def test_a_record_of_this_code_has_no_difference():
      f"{HOUGH.defaults['max_gap']}"),
     (lambda: record(lanes=hough(max_gap=None)),  # an option this code has and the record lacks
      f"made with perception lanes `hough` option max_gap = (none), this code's is {HOUGH.defaults['max_gap']}"),
-    (lambda: record(lanes=hough(joint_lines=True)),  # an option records leave out while off (keyless_when_off)
-     "made with perception lanes `hough` option joint_lines = True, this code's is False"),
+    (lambda: record(lanes=hough(joint_lines=None)),  # a record made before the option (added_options)
+     "made with perception lanes `hough` option joint_lines = False, this code's is True"),
     (lambda: record(lanes={"name": "gone-lanes"}), "made with perception lanes `gone-lanes`, a backend this code does not have"),
     (lambda: {**record(), "perception_cache": {**record()["perception_cache"], "cache": "clip-0123-4567-s0"}},
      f"made from perception caches of schema 0, this code writes schema {SCHEMA_VERSION}"),
@@ -85,6 +85,36 @@ def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
     assert claims[0] == claims[1]
 
 
+#: The one difference the committed store may show. joint_lines was switched on after its solidWhiteRight, night and
+#: adapter runs were made; on those clips it changes no byte of the cache, which the shared test below checks, and
+#: desert's runs, whose cache it changes, were made again.
+JOINT_LINES_OFF = "made with perception lanes `hough` option joint_lines = False, this code's is True"
+
+
 def test_the_committed_store_was_made_by_this_code():
     store = ResultStore(REPO / "results" / "default")
-    assert store_notes(run.config() for run in store.runs()) == []
+    for run in store.runs():
+        assert version_differences(run.config()) in ([], [JOINT_LINES_OFF]), run.key
+
+
+@pytest.mark.shared
+def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(shared_data, session_cache):
+    from videodrive.bench.harness import real_perception
+    from videodrive.bench.profiles import load_profile
+    from videodrive.envs.perception import build_cache
+
+    played: dict[str, set[tuple[str, str]]] = {}
+    for run in ResultStore(REPO / "results" / "default").runs():
+        config = run.config()
+        if version_differences(config) == [JOINT_LINES_OFF]:
+            cache = config["perception_cache"]
+            played.setdefault(run.key.env, set()).add((cache["tables_sha256"], cache["maps_sha256"]))
+    if not played:
+        pytest.skip("no run of results/default was made with joint_lines off")
+    perception = real_perception(shared_data, load_profile("default"))
+    differ = []
+    for clip, hashes in sorted(played.items()):
+        cache = build_cache(shared_data / "videos" / f"{clip}.mp4", perception, w=224, cache_dir=session_cache)
+        if hashes != {(cache.meta["tables_sha256"], cache.meta["maps_sha256"])}:
+            differ.append(clip)
+    assert differ == [], f"runs made with joint_lines off on {differ} played other frames than this code's: rerun them"

@@ -80,9 +80,10 @@ class Backend:
     version: ClassVar[int] = 0
     defaults: ClassVar[dict[str, Any]] = {}
     model_options: ClassVar[tuple[str, ...]] = ()
-    #: Options added after a version, each with its "off" value: left out of the canonical options (the cache
-    #: key and a run's record) while off, so that every cache built with the defaults keeps its key.
-    keyless_when_off: ClassVar[dict[str, Any]] = {}
+    #: Options added after a version, each with the value that records made before it (a cache's ``meta.json``, a
+    #: run's ``config.json``) had: a record that lacks one was made with that value (the store's provenance check
+    #: reads it so). The canonical options always hold every option, so canonical options are canonical again.
+    added_options: ClassVar[dict[str, Any]] = {}
     #: Short text for ``--help`` and the docs.
     summary: ClassVar[str] = "nothing: every frame takes the paper's fallbacks"
 
@@ -95,8 +96,7 @@ class Backend:
 
     @classmethod
     def canonical_options(cls, options: Mapping[str, Any]) -> dict[str, Any]:
-        """Every option with its default filled in, model paths absolute and fingerprinted; the options of
-        :attr:`keyless_when_off` left out while off.
+        """Every option with its default filled in, model paths absolute and fingerprinted.
 
         Raises :class:`ConfigError` for an unknown option or a missing
         required one (default ``None`` in ``model_options``), and
@@ -123,8 +123,7 @@ class Backend:
             out[f"{key}_sha256"] = _file_sha256(path)
         if cls.version:
             out["version"] = cls.version
-        off = cls.keyless_when_off
-        return {k: v for k, v in out.items() if not (k in off and type(v) is type(off[k]) and v == off[k])}
+        return out
 
 
 class ObjectBackend(Backend):

@@ -45,7 +45,7 @@ class HoughLanes(SegmentLanes):
     ``paint_window`` (the width of the road mean it compares with, a share of
     the width); ``joint_lines`` (also take concrete slab joints that carry
     paint beside them as lane lines, :mod:`~videodrive.envs.perception.joints`;
-    off by default, needs ``paint_ratio`` > 0); ``hold`` (frames a side without a lane
+    on by default, needs ``paint_ratio`` > 0); ``hold`` (frames a side without a lane
     keeps its last one, 0); ``grid_fill``/``grid_symmetric`` (the lane
     grid, :mod:`~videodrive.envs.perception.lane_grid`, both on); and the fit's ``top``, ``bottom``, ``max_lanes``,
     ``points``, ... (see :class:`~videodrive.envs.perception.lane_fit.FitParams`).
@@ -62,17 +62,18 @@ class HoughLanes(SegmentLanes):
         "hough_gap": 0.02,
         "paint_ratio": 1.0,
         "paint_window": 0.1,
-        "joint_lines": False,
+        "joint_lines": True,
     }
-    #: joint_lines came after version 5: left out of the cache key while off, so caches of the defaults keep theirs.
-    keyless_when_off = {"joint_lines": False}
+    #: joint_lines came after version 5, and caches and runs made before it were made without it (off).
+    added_options = {"joint_lines": False}
     rules: dict[str, config_rules.Rule] = {"joint_lines": config_rules.of_type(bool, "true or false")}
 
     def __init__(self, w: int, **options: Any):
         super().__init__(w, **options)
         config_rules.check(self.rules, self.options, "hough option ")
         if self.options["joint_lines"] and not float(self.options["paint_ratio"]) > 0:
-            raise ConfigError("hough option joint_lines=True needs paint_ratio > 0 (the joints are told from seams by the paint test's maps)")
+            raise ConfigError("hough option joint_lines=True (the default) needs paint_ratio > 0: the joints are told from seams by "
+                              "the paint test's maps; with paint_ratio=0 set joint_lines=false too")
 
     def segments(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """Hough segments (N×4, x1 y1 x2 y2) of a BGR frame, in the (possibly downscaled) image, and its size."""
