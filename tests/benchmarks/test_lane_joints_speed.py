@@ -5,7 +5,11 @@ three TuSimple dev stills (concrete joints: the option acts there) and the first
 ``autobahn_test4.mp4`` (tar seams: it must not act there). ``test_hough_find_per_frame`` times the backend's
 ``find`` with the option off (the default) and on; ``test_joint_lines_added_cost`` times only what the option adds
 (:func:`~videodrive.envs.perception.joints.with_joints` on the arguments the backend hands it, frame by frame)
-against ``find`` with it off, timed in alternate rounds of the same test. ``extra_info`` holds ms per frame.
+against ``find`` with it off, timed in alternate rounds of the same test. ``test_default_stack_with_and_without``
+times the whole default stack (the default profile's detector, hough, ground-plane depth, crop ``auto``) with the
+option on (the default) and off, frame by frame and interleaved (on each frame index both settings in turn, the order
+alternating), on the first ``STACK_FRAMES`` frames of solidWhiteRight, desert and night: issue 19 allows the option
+10 % of perception. ``extra_info`` holds ms per frame.
 """
 
 from __future__ import annotations
@@ -19,9 +23,12 @@ import cv2
 import numpy as np
 import pytest
 
+from videodrive.bench.harness import real_perception
+from videodrive.bench.profiles import load_profile
 from videodrive.envs import video_io
 from videodrive.envs.perception import joints
 from videodrive.envs.perception.base import Backends
+from videodrive.envs.perception.pipeline import perceive_frames
 
 pytestmark = pytest.mark.shared
 
@@ -92,3 +99,41 @@ def test_joint_lines_added_cost(benchmark, frames, joint_calls):
         "added_share": round(joint_ms / off_ms, 3),
     })
     print(f"\njoint_lines adds {joint_ms:.2f} ms/frame to find's {off_ms:.1f} ms/frame off ({joint_ms / off_ms:.1%})")
+
+
+#: Frames of each clip the stack benchmark times (frame 0, which loads the models and picks the crop, is not timed).
+STACK_FRAMES = 300
+
+
+def test_default_stack_with_and_without(benchmark, shared_data):
+    """The default stack's ms per frame with joint_lines on (the default) and off, interleaved frame by frame."""
+    on = real_perception(shared_data, load_profile("default"))
+    off = {**on, "lanes": {"name": "hough", "joint_lines": False}}
+    seconds = {"on": 0.0, "off": 0.0}
+    counted = [0]
+
+    def both() -> None:
+        for clip in ("solidWhiteRight", "desert", "night"):
+            video = shared_data / "videos" / f"{clip}.mp4"
+            frames = {k: perceive_frames(video, spec, 224) for k, spec in (("on", on), ("off", off))}
+            for i in range(STACK_FRAMES + 1):
+                order = ("on", "off") if i % 2 else ("off", "on")
+                try:
+                    for k in order:
+                        t0 = time.perf_counter()
+                        next(frames[k])
+                        if i > 0:
+                            seconds[k] += time.perf_counter() - t0
+                except StopIteration:
+                    break
+                counted[0] += i > 0
+            for gen in frames.values():
+                gen.close()
+
+    benchmark.pedantic(both, rounds=1, iterations=1)
+    ms = {k: 1e3 * v / counted[0] for k, v in seconds.items()}
+    ratio = ms["on"] / ms["off"]
+    benchmark.extra_info.update({"frames": counted[0], "ms_per_frame": {k: round(v, 2) for k, v in ms.items()},
+                                 "on_over_off": round(ratio, 3)})
+    print(f"\ndefault stack over {counted[0]} frames: joint_lines on {ms['on']:.2f} ms/frame, off {ms['off']:.2f} "
+          f"({ratio:.3f}x)")
