@@ -84,6 +84,15 @@ def test_a_dark_seam_without_paint_beside_it_changes_nothing():
     np.testing.assert_array_equal(out, texture)
 
 
+def test_groove_pixels_lie_on_a_thin_dark_line_and_not_on_a_step_edge():
+    v = np.full((40, 200), 120, np.uint8)
+    v[:, 60:62] = 70  # a joint: 2 px, darker than the road on both sides
+    v[:, 140:] = 60  # a step: dark on one side only (the edge of a shadow or a kerb)
+    side = max(2, int(round(joints.SIDE * WIDTH)))
+    cols = np.flatnonzero(joints.groove_pixels(v, side).any(0))
+    assert set(cols) == {59, 60, 61, 62}  # the line and the pixel either side, whose centre (x − 1..x + 1) reaches it
+
+
 def test_the_dark_rim_beside_a_wide_painted_line_is_no_joint():
     rng = np.random.default_rng(1)
     v = np.clip(rng.normal(120, 6, (ROWS, WIDTH)), 0, 255).astype(np.uint8)

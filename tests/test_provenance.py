@@ -85,9 +85,9 @@ def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
     assert claims[0] == claims[1]
 
 
-#: The one difference the committed store may show. joint_lines was switched on after its solidWhiteRight, night and
-#: adapter runs were made; on those clips it changes no byte of the cache, which the shared test below checks, and
-#: desert's runs, whose cache it changes, were made again.
+#: The one difference the committed store may show. joint_lines was switched on after its solidWhiteRight and night
+#: runs were made; on those clips it changes no byte of the cache, which the shared test below checks, and desert's
+#: runs, whose cache it changes, were made again.
 JOINT_LINES_OFF = "made with perception lanes `hough` option joint_lines = False, this code's is True"
 
 

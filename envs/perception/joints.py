@@ -10,8 +10,8 @@ is long and dark as well, and mostly straight; what only a joint that carries
 a lane has is *paint running beside it, parallel to it*. So, on the contrast
 image ``v`` of the search region (rows ``0..h``):
 
-1. :func:`dark_segments`: Canny + Hough on the *dark* ridge (the row mean minus
-   the pixel), long pieces only, kept where the dark excess beats the bright
+1. :func:`dark_segments`: Canny on the *dark* ridge (the row mean minus the
+   pixel), and Hough on its edges next to :func:`groove_pixels` only, long pieces, kept where the dark excess beats the bright
    one (the reverse of the paint test) and where the line is darker than the
    road on both sides of it (:func:`groove_depth`: a groove, not the dark rim
    beside a painted stripe);
@@ -68,6 +68,7 @@ MIN_PAINT, PROMINENCE = 0.08, 5.0
 CLEAR = 0.15
 #: Collinear pieces: ends within this share of the width of the line, directions within this many degrees.
 _MERGE_DX, _MERGE_DEG = 0.012, 3.0
+#: The Hough keeps the edges within one pixel of a groove pixel.
 _K3 = np.ones((3, 3), np.uint8)
 
 
@@ -101,7 +102,7 @@ def dark_segments(
     edges = cv2.Canny(cv2.subtract(ridge_mean(v, width) if mean is None else mean, v), canny[0], canny[1])
     # The Hough sees only the edges next to groove pixels: its cost is in the edges it visits (desert: ≈ 6,700 a
     # frame), and a piece that is no groove along its length fails groove_depth below anyway.
-    edges = cv2.bitwise_and(edges, cv2.dilate(groove_pixels(v, bright, dark, max(2, int(round(SIDE * width)))), _K3))
+    edges = cv2.bitwise_and(edges, cv2.dilate(groove_pixels(v, max(2, int(round(SIDE * width)))), _K3))
     segs = cv2.HoughLinesP(edges, 2, np.pi / 180, 30, minLineLength=int(MIN_LENGTH * height), maxLineGap=max(2, int(0.01 * height)))
     if segs is None:
         return np.zeros((0, 4), np.float32)
@@ -111,15 +112,14 @@ def dark_segments(
     return segs[groove_depth(v, segs, max(2, int(round(SIDE * width)))) >= DEPTH]
 
 
-def groove_pixels(v: np.ndarray, bright: np.ndarray, dark: np.ndarray, side: int) -> np.ndarray:
-    """255 where a pixel lies in a groove: the road ``side`` px to either side is at least ``DEPTH`` grey levels
-    brighter than the darkest of it and its two neighbours (the centre :func:`groove_depth` reads), and dark beats
-    bright there (``paint`` maps); 0 elsewhere."""
+def groove_pixels(v: np.ndarray, side: int) -> np.ndarray:
+    """255 where a pixel of ``v`` lies in a groove, 0 elsewhere: the road ``side`` px to either side of it is at least
+    ``DEPTH`` grey levels brighter than the darkest of it and its two neighbours (what :func:`groove_depth` reads
+    along a segment, here per pixel)."""
     w = v.shape[1]
     centre = cv2.erode(v, np.ones((1, 3), np.uint8))
     pad = cv2.copyMakeBorder(v, 0, 0, side, side, cv2.BORDER_REPLICATE)
-    deep = cv2.compare(cv2.subtract(cv2.min(pad[:, :w], pad[:, 2 * side:]), centre), DEPTH - 0.5, cv2.CMP_GT)
-    return deep
+    return cv2.compare(cv2.subtract(cv2.min(pad[:, :w], pad[:, 2 * side:]), centre), DEPTH - 0.5, cv2.CMP_GT)
 
 
 def groove_depth(v: np.ndarray, segments: np.ndarray, side: int) -> np.ndarray:
