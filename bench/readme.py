@@ -51,7 +51,7 @@ def table1_lines(grid: Grid, reports: str) -> list[str]:
     for env in grid.envs:
         cells = []
         for agent in grid.agents:
-            runs = [r.rewards for r in grid.finished(env, agent) if r.rewards]
+            runs = grid.training_rewards(env, agent)
             cells.append(mean_std(runs, grid.window) if runs else MISSING)
         lines.append(f"| {env_label(env)} | " + " | ".join(cells) + " |")
     return lines

@@ -97,13 +97,18 @@ class Grid:
     def failed(self) -> list[RunData]:
         return [r for r in self.runs if r.status == "failed"]
 
+    def training_rewards(self, env: str, agent: str) -> list[list[float]]:
+        """Each finished seed's training rewards, episode by episode (seeds that logged no episode left out): what
+        Table 1's cells, the claims and Figure 5's curves are computed from."""
+        return [r.rewards for r in self.finished(env, agent) if r.rewards]
+
     def per_seed_final(self, env: str, agent: str) -> list[float]:
         """Each finished seed's mean training reward over its last ``window`` episodes."""
-        return [float(stats.last_window(r.rewards, self.window).mean()) for r in self.finished(env, agent) if r.rewards]
+        return [float(stats.last_window(rewards, self.window).mean()) for rewards in self.training_rewards(env, agent)]
 
     def per_seed_auc(self, env: str, agent: str) -> list[float]:
         """Each finished seed's mean training reward over all its episodes (the area under its learning curve)."""
-        return [float(np.mean(r.rewards)) for r in self.finished(env, agent) if r.rewards]
+        return [float(np.mean(rewards)) for rewards in self.training_rewards(env, agent)]
 
     def facts(self) -> dict[str, Any]:
         profiles = sorted({r.config.get("profile", {}).get("name", "?") for r in self.runs})
@@ -217,7 +222,7 @@ def table1(grid: Grid, out: Path) -> list[Path]:
     for env in grid.envs:
         row = [env_label(env)]
         for agent in grid.agents:
-            runs = [r.rewards for r in grid.finished(env, agent) if r.rewards]
+            runs = grid.training_rewards(env, agent)
             if not runs:
                 row.append(MISSING)
                 records.append({"env": env_label(env), "agent": display_name(agent), "seeds": 0})
@@ -360,7 +365,7 @@ def plot_learning_curves(ax, grid: Grid, env: str, styles: dict[str, tuple[Any, 
     rolling-mean training reward with a lowest–highest-seed band, and the baselines' mean training reward
     (over seeds and episodes) as horizontal reference lines."""
     for agent, (colour, style) in styles.items():
-        band = seed_band([r.rewards for r in grid.finished(env, agent) if r.rewards], grid.window)
+        band = seed_band(grid.training_rewards(env, agent), grid.window)
         if band is None:
             continue
         ax.plot(band.episodes, band.mean, color=colour, ls=style, lw=1.4, label=f"{display_name(agent)} ({band.seeds})")

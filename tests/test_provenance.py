@@ -10,11 +10,13 @@ from typing import Any
 import pytest
 from helpers.sealed_store import add_run, make_store
 
+from videodrive.bench.harness import real_perception
+from videodrive.bench.profiles import load_profile
 from videodrive.bench.provenance import package_versions, store_notes, version_differences
 from videodrive.bench.store import ResultStore
 from videodrive.bench.tables import header, load_grid, write_claims, write_summary
 from videodrive.envs.cache import SCHEMA_VERSION
-from videodrive.envs.perception import MODEL_FREE_PERCEPTION, canonical_perception
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, build_cache, canonical_perception
 from videodrive.envs.perception.base import LANE_BACKENDS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -99,10 +101,6 @@ def test_the_committed_store_was_made_by_this_code():
 
 @pytest.mark.shared
 def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(shared_data, session_cache):
-    from videodrive.bench.harness import real_perception
-    from videodrive.bench.profiles import load_profile
-    from videodrive.envs.perception import build_cache
-
     played: dict[str, set[tuple[str, str]]] = {}
     for run in ResultStore(REPO / "results" / "default").runs():
         config = run.config()

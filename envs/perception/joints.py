@@ -99,17 +99,18 @@ def dark_segments(
 
     ``mean`` is :func:`ridge_mean` of ``v`` when the caller has it (the hough backend's bright ridge), else made here.
     """
+    side = max(2, int(round(SIDE * width)))
     edges = cv2.Canny(cv2.subtract(ridge_mean(v, width) if mean is None else mean, v), canny[0], canny[1])
     # The Hough sees only the edges next to groove pixels: its cost is in the edges it visits (desert: ≈ 6,700 a
     # frame), and a piece that is no groove along its length fails groove_depth below anyway.
-    edges = cv2.bitwise_and(edges, cv2.dilate(groove_pixels(v, max(2, int(round(SIDE * width)))), _K3))
+    edges = cv2.bitwise_and(edges, cv2.dilate(groove_pixels(v, side), _K3))
     segs = cv2.HoughLinesP(edges, 2, np.pi / 180, 30, minLineLength=int(MIN_LENGTH * height), maxLineGap=max(2, int(0.01 * height)))
     if segs is None:
         return np.zeros((0, 4), np.float32)
     segs = segs.reshape(-1, 4).astype(np.float32)
     segs = segs[segs[:, 1] != segs[:, 3]]  # a horizontal piece is no lane joint
     segs = segs[paint_segments(segs, dark, bright)]
-    return segs[groove_depth(v, segs, max(2, int(round(SIDE * width)))) >= DEPTH]
+    return segs[groove_depth(v, segs, side) >= DEPTH]
 
 
 def groove_pixels(v: np.ndarray, side: int) -> np.ndarray:
