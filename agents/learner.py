@@ -41,6 +41,11 @@ class LearnerConfig:
     # Prepare each map once (scale, pool_input) for all of the agent's networks and keep it prepared; False: every
     # network prepares it again, as before (the same numbers; the benchmark's reference path).
     prepared_maps: bool = True
+    # Keep the conv weights channels-last (NHWC), so that the CPU convolutions take their faster kernels: on one
+    # thread an update's forward + backward of the fast actor costs 0.73× and acting on one map 0.82× (docs/design.md
+    # "What a training step costs"). The sums run in another order, so the numbers differ (≈ 1e-8 in a logit) and
+    # a run differs from one without it; off by default, so that the committed stores are what the code makes.
+    channels_last: bool = False
 
 
 def resolve_device(device: str) -> torch.device:
@@ -132,8 +137,9 @@ class Learner(NetworkAgent):
         with torch.random.fork_rng():
             torch.manual_seed(self.seed)
             self.build()
+        layout = torch.channels_last if self.config.channels_last else torch.preserve_format
         for module in self.modules().values():
-            module.to(self.device)
+            module.to(self.device, memory_format=layout)
         self.optimizers = self.make_optimizers()
         self.generator = torch.Generator().manual_seed(self.seed)
 

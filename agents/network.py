@@ -18,7 +18,10 @@ their heads (logits, values, advantages) on top. Sizes live in the frozen
 
 Preparing the map — scaling uint8 to [0, 1] and the ``pool_input`` average-pool — is the same for every
 network of an agent, so :func:`prepare_maps` does it once per observation and each network's
-``forward_prepared`` starts after it; ``forward`` on a raw map is the two in a row, and gives the same numbers.
+``forward_prepared`` starts after it. ``forward`` on a raw map runs the layers of ``cnn`` as listed, the plain
+form (the benchmark's reference path); ``forward_prepared`` computes the same numbers, bit for bit, more cheaply:
+each conv block as conv → 2×2 max-pool → ReLU (ReLU is monotone and pooling picks one input, so the order does
+not change a value or a gradient; ReLU then touches a quarter of the values), pooled by :func:`max_pool_2x2`.
 """
 
 from __future__ import annotations
@@ -86,6 +89,22 @@ def prepare_maps(maps: torch.Tensor, pool: int) -> torch.Tensor:
     return F.avg_pool2d(maps.float() / 255.0, pool)
 
 
+def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
+    """``F.max_pool2d(x, 2)`` (floor mode: an odd last row or column is dropped), the same values bit for bit.
+
+    Where no gradient is wanted (acting, target values) it is the elementwise maximum of the four strided
+    corners of the windows: on one CPU thread 2.5× (one map) to 9.7× (30 maps) faster than ``F.max_pool2d`` at
+    the fast network's 8×52² (measured 2026-12-18, random maps after a ReLU). With a gradient it is
+    ``F.max_pool2d``, whose backward is the cheap one.
+    """
+    if torch.is_grad_enabled() and x.requires_grad:
+        return F.max_pool2d(x, 2)
+    h, w = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2
+    x = x[..., :h, :w]
+    return torch.maximum(torch.maximum(x[..., 0::2, 0::2], x[..., 0::2, 1::2]),
+                         torch.maximum(x[..., 1::2, 0::2], x[..., 1::2, 1::2]))
+
+
 class Torso(nn.Module):
     """The paper's feature network for one map shape; see the module docstring."""
 
@@ -110,21 +129,24 @@ class Torso(nn.Module):
         self.head = nn.Sequential(nn.Linear(n + self.attention.out_features, config.out_features), nn.ReLU())
         self.out_features = config.out_features
 
-        self._first_after_pool = 1 if config.pool_input > 1 else 0  # the cnn layer a prepared map enters at
+        # The same modules, as forward_prepared walks them (plain lists: the parameters stay registered in cnn).
+        self._convs = [m for m in self.cnn if isinstance(m, nn.Conv2d)]
+        self._fcs = [m for m in self.cnn if isinstance(m, nn.Linear)]
 
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
-        """Features of raw maps (uint8, or float already in [0, 1]) and scalars."""
+        """Features of raw maps (uint8, or float already in [0, 1]) and scalars: the layers as listed."""
         if maps.dtype == torch.uint8:
             maps = maps.float() / 255.0
         return self.head(torch.cat([self.cnn(maps), self.attention(scalars.float())], dim=1))
 
     def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         """Features of maps already through :func:`prepare_maps` (with this torso's ``pool_input``)."""
-        if prepared.dtype == torch.uint8:
-            prepared = prepared.float() / 255.0
-        x = prepared
-        for layer in self.cnn[self._first_after_pool:]:
-            x = layer(x)
+        x = prepared.float() / 255.0 if prepared.dtype == torch.uint8 else prepared
+        for conv in self._convs:
+            x = torch.relu(max_pool_2x2(conv(x)))
+        x = x.flatten(1)
+        for fc in self._fcs:
+            x = torch.relu(fc(x))
         return self.head(torch.cat([x, self.attention(scalars.float())], dim=1))
 
 

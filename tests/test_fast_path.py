@@ -3,7 +3,9 @@
 The reference path is ``prepared_maps=False, batched_play=False``: every network converts and pools the map
 itself, and a PG batch's episodes are played one after the other. From the same seed and the same episodes,
 the first update of each of the paper's learners along the new path gives the same parameters (max abs
-difference ≤ 1e-6), and playing a batch side by side trains like playing it in turn.
+difference ≤ 1e-6), and playing a batch side by side trains like playing it in turn. The torso's
+``forward_prepared`` (pool before ReLU, :func:`~videodrive.agents.network.max_pool_2x2`) gives the numbers of its
+plain ``forward`` bit for bit, values and gradients; ``channels_last`` gives them within float tolerance.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import videodrive.envs  # noqa: F401
 from videodrive.agents import make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout
+from videodrive.agents.network import NetworkConfig, Torso, max_pool_2x2, prepare_maps
 from videodrive.agents.presets import FAST_NETWORK
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.episode import play_episode, play_episodes
@@ -104,8 +107,6 @@ def test_batched_play_makes_the_same_number_of_updates_and_resumes(env, tmp_path
 
 
 def test_a_prepared_map_takes_no_more_memory_than_the_raw_one(env):
-    from videodrive.agents.network import prepare_maps
-
     raw = torch.zeros((1, 2, W, W), dtype=torch.uint8)
     assert prepare_maps(raw, 1) is raw
     pooled = prepare_maps(raw, 4)
@@ -131,3 +132,74 @@ def test_the_maps_played_are_the_maps_the_update_trains_on(env):
     assert kept.prepared and not agent._played_maps  # every acted-on map was taken into the rollout
     again = stack_rollouts([Rollout.from_episode(episode)], agent.device, FAST_NETWORK.pool_input)["maps"]
     assert torch.equal(stack_rollouts([kept], agent.device)["maps"], again)
+
+
+@pytest.mark.parametrize("shape", [(3, 4, 52, 52), (1, 8, 49, 49), (2, 3, 22, 23)])
+def test_max_pool_2x2_is_max_pool2d_bit_for_bit(shape):
+    """Values without and with a gradient, and the gradient itself, on maps with many tied maxima."""
+    torch.manual_seed(0)
+    x = torch.randn(shape)
+    x = torch.where(torch.rand(shape) < 0.7, torch.full(shape, 0.25), x)  # constant regions: ties
+    with torch.no_grad():
+        assert torch.equal(max_pool_2x2(x), torch.nn.functional.max_pool2d(x, 2))
+    a, b = x.clone().requires_grad_(), x.clone().requires_grad_()
+    pa, pb = max_pool_2x2(a), torch.nn.functional.max_pool2d(b, 2)
+    assert torch.equal(pa, pb)
+    g = torch.randn(pa.shape)
+    pa.backward(g)
+    pb.backward(g)
+    assert torch.equal(a.grad, b.grad)
+
+
+@pytest.mark.parametrize("config, size", [(FAST_NETWORK, 224), (NetworkConfig(), 224),
+                                          (NetworkConfig(conv_channels=(4, 8), pool_input=1, fc=(16,), out_features=8), 77)])
+def test_forward_prepared_is_forward_bit_for_bit(config, size):
+    """conv → max-pool → ReLU (``forward_prepared``) against conv → ReLU → max-pool (``forward``): the same
+    features and the same parameter gradients, on sparse maps like the env's (mostly zero: tied maxima)."""
+    torch.manual_seed(1)
+    plain = Torso((2, size, size), config)
+    prepared = copy.deepcopy(plain)
+    maps = torch.zeros((3, 2, size, size), dtype=torch.uint8)
+    maps[:, 0, :, size // 2: size // 2 + 4] = 255
+    maps[:, 1, size // 2: size // 2 + 30, 10:50] = 255
+    maps[1] = torch.randint(0, 256, (2, size, size), dtype=torch.uint8)
+    scalars = torch.randn(3, 6)
+    with torch.no_grad():
+        assert torch.equal(plain(maps, scalars), prepared.forward_prepared(prepare_maps(maps, config.pool_input), scalars))
+    plain(maps, scalars).square().sum().backward()
+    prepared.forward_prepared(prepare_maps(maps, config.pool_input), scalars).square().sum().backward()
+    assert all(torch.equal(p.grad, q.grad) for p, q in zip(plain.parameters(), prepared.parameters()))
+
+
+@pytest.mark.parametrize("name", ["pg-ma", "a2c-ma", "dueling-dqn-sa"])
+def test_channels_last_trains_the_same_within_float_tolerance_and_resumes_exactly(env, name, tmp_path):
+    """The first update with the conv weights channels-last is the default's within 1e-6; the option is in the
+    agent's config (so a store records it) and survives a checkpoint, which resumes exactly."""
+    from videodrive.agents import load_agent
+
+    dqn = name == "dueling-dqn-sa"
+    first = {"learning_starts": 10**9, "batch_size": 32} if dqn else {}  # DQN: one update, by hand
+    default = make_agent(name, env, seed=4, preset="fast", **first)
+    layout = make_agent(name, env, seed=4, preset="fast", channels_last=True, **first)
+    conv = next(m for net in layout.modules().values() for m in net.modules() if isinstance(m, torch.nn.Conv2d))
+    assert conv.weight.is_contiguous(memory_format=torch.channels_last) and layout.config.channels_last
+    if dqn:
+        for agent in (default, layout):  # the same transitions into both memories, then one update
+            for k in range(3):
+                agent.begin_episode()
+                play_episode(env, lambda obs: np.array([k % 6, (3 * k) % 17]), seed=episode_seed(4, k), on_step=agent.on_step)
+            agent.train_step()
+    else:
+        rollouts = [Rollout.from_episode(play_episode(env, default.act, seed=episode_seed(4, k), record=True)) for k in range(2)]
+        default.update(rollouts)
+        layout.update(rollouts)
+    diff = _max_param_diff(default, layout)
+    assert diff <= 1e-6, f"{name}: max abs parameter difference {diff:.3g} after the first update with channels_last"
+
+    kw = {"learning_starts": 16, "batch_size": 16, "train_freq": 4} if dqn else {}
+    straight = make_agent(name, env, seed=4, preset="fast", channels_last=True, **kw).learn(total_episodes=10)
+    make_agent(name, env, seed=4, preset="fast", channels_last=True, **kw).learn(  # 5: after a PG batch
+        total_episodes=5, checkpoint_path=tmp_path / "ck.pt")
+    resumed = load_agent(name, tmp_path / "ck.pt", env)
+    assert resumed.config.channels_last
+    assert _max_param_diff(straight, resumed.learn(total_episodes=10)) == 0.0

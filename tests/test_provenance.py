@@ -116,3 +116,26 @@ def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(s
         if hashes != {(cache.meta["tables_sha256"], cache.meta["maps_sha256"])}:
             differ.append(clip)
     assert differ == [], f"runs made with joint_lines off on {differ} played other frames than this code's: rerun them"
+
+
+@pytest.mark.parametrize("agent", ["pg-ma", "a2c-ma"])
+def test_this_code_trains_the_committed_runs_first_episodes(agent):
+    """The training side of "the store was made by this code": a committed TorcsOval run (no perception
+    involved), trained again from its recorded env config, agent and seed, logs the same first 10 episode rewards
+    to the last bit (PG-MA's two batches of K = 5 with its first update between them, A2C-MA's update after each
+    episode). 10, not 8: a budget that ends inside a PG batch plays that batch's last episodes fewer side by side,
+    which samples other actions. On another machine floats may differ and runs drift apart (README)."""
+    from videodrive.agents import make_agent
+    from videodrive.bench.harness import make_env
+    from videodrive.bench.store import RunKey
+    from videodrive.envs.highway.config import OWNED_KEYS
+
+    run = ResultStore(REPO / "results" / "default").run(RunKey("TorcsOval-v0", agent, "fast", 0))
+    config = run.config()
+    env = make_env(config["env_spec"], "train", **{k: v for k, v in config["env_config"].items() if k not in OWNED_KEYS})
+    try:
+        trained = make_agent(agent, env.unwrapped, seed=0, preset="fast").learn(total_episodes=10)
+    finally:
+        env.close()
+    committed = [float(row["reward"]) for row in run.train_rows()[:10]]
+    assert [r.reward for r in trained.training_records] == committed

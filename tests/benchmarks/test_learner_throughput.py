@@ -7,8 +7,10 @@ path and reports env steps per second of training (acting, env and updates toget
 
 * ``reference``: ``prepared_maps=False, batched_play=False`` with the ``fast`` network of 979b048 — the
   path before issue 16 (every network converts and pools the map again; a batch's episodes one at a time);
-* ``new``: ``prepared_maps=True, batched_play=True`` with the same network;
-* ``new + preset``: the new path with the ``fast`` preset's network of today.
+* ``new``: ``prepared_maps=True, batched_play=True`` with the same network (and, since 2026-12-18, the torso's
+  ``forward_prepared`` pooling before ReLU with :func:`~videodrive.agents.network.max_pool_2x2`: the same numbers);
+* ``new + channels_last``: the new path with the ``fast`` preset's network of today and its conv weights kept
+  channels-last (``channels_last=True``: faster CPU kernels, floats summed in another order).
 
 The paths take turns, two rounds, and each keeps its faster round, so that the machine's load hits them alike.
 For the new path it also reports the share of the run spent outside the networks' forward and backward passes
@@ -40,7 +42,7 @@ from videodrive.envs.paths import find_data_dir_or_none
 FAST_979B048 = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32)
 REFERENCE = {"prepared_maps": False, "batched_play": False, "network": FAST_979B048}
 NEW = {"prepared_maps": True, "batched_play": True, "network": FAST_979B048}
-NEW_PRESET = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK}
+NEW_CHANNELS_LAST = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK, "channels_last": True}
 #: Training episodes per measured run (PG: 6 updates of K = 5; DQN past learning_starts).
 EPISODES = {"pg-ma": 30, "a2c-ma": 20, "dueling-dqn-sa": 20, "sb3-ppo": 20}
 RESULTS: dict[tuple[str, str], float] = {}
@@ -79,23 +81,28 @@ def steps_per_second(env, name: str, path: dict, profile: Path | None = None) ->
     return agent.steps_done / (time.perf_counter() - t0)
 
 
+#: The networks' entry points on the new path: the actors' and critic's (policy.py) and the Q network's (dqn.py)
+#: ``forward_prepared`` — each covers its torso, pooling and ReLU included, and none calls another.
+NETWORK_FILES = (os.path.join("agents", "policy.py"), os.path.join("agents", "dqn.py"))
+
+
 def outside_networks_share(profile: Path) -> float:
     """Share of the profiled run's time not spent in a network's forward or backward pass or Adam's step."""
     stats = pstats.Stats(str(profile))
     total = max(ct for (_, _, _, ct, _) in stats.stats.values())
     inside = 0.0
     for (file, _, func), (_, _, _, ct, _) in stats.stats.items():
-        top_forward = func == "_wrapped_call_impl" and file.endswith(os.path.join("nn", "modules", "module.py"))
+        forward = func == "forward_prepared" and file.endswith(NETWORK_FILES)
         backward = func == "backward" and file.endswith(os.path.join("torch", "_tensor.py"))
         optimiser = func == "step" and file.endswith(os.path.join("optim", "adam.py"))
-        if top_forward or backward or optimiser:
+        if forward or backward or optimiser:
             inside += ct
     return max(0.0, 1.0 - inside / total)
 
 
 @pytest.mark.parametrize("name", list(EPISODES))
 def test_learner_throughput(benchmark, env, name, tmp_path):
-    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {"reference": REFERENCE, "new": NEW, "new + preset": NEW_PRESET}
+    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {"reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST}
     best = {label: 0.0 for label in paths}
 
     def measure() -> None:
@@ -108,7 +115,7 @@ def test_learner_throughput(benchmark, env, name, tmp_path):
     share = None
     if name != "sb3-ppo":
         with torch_threads(1):
-            steps_per_second(env, name, NEW_PRESET, profile=tmp_path / "new.prof")
+            steps_per_second(env, name, NEW_CHANNELS_LAST, profile=tmp_path / "new.prof")
         share = outside_networks_share(tmp_path / "new.prof")
     line = ", ".join(f"{label} {sps:.0f} steps/s" for label, sps in best.items())
     ratios = {label: best[label] / best["reference"] for label in best if label != "reference"}
