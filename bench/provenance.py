@@ -4,6 +4,7 @@ a store's record differs from this code (:func:`version_differences`, :func:`sto
 from __future__ import annotations
 
 import json
+import os
 import platform
 import re
 import subprocess
@@ -13,6 +14,9 @@ from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+#: Where the running package's files are (the checkout's root for an editable install; symlinks resolved).
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 #: The distributions whose versions each run records.
 PACKAGES = ("videodrive", "numpy", "torch", "gymnasium", "highway-env", "stable-baselines3", "opencv-python-headless",
@@ -32,14 +36,21 @@ def package_versions() -> dict[str, str | None]:
 
 
 @cache
-def git_revision(cwd: str | None = None) -> str | None:
-    """The git revision of the current directory's checkout (with ``+dirty`` for local changes), or None."""
+def git_revision(cwd: str | os.PathLike[str] | None = None) -> str | None:
+    """The git revision of the checkout the running ``videodrive`` package was imported from (with ``+dirty`` for
+    local changes to tracked files), or None when it is not in one: an installed copy, even one in an ignored
+    ``.venv`` inside a checkout. ``cwd``: another directory to ask instead.
+
+    It is the code's revision wherever the command runs; the current directory may be another project's checkout.
+    """
+    where = Path(cwd) if cwd is not None else PACKAGE_DIR
     try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=cwd, timeout=10)
-        if rev.returncode != 0:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=where, timeout=10)
+        ignored = subprocess.run(["git", "check-ignore", "-q", "."], capture_output=True, cwd=where, timeout=10)
+        if rev.returncode != 0 or ignored.returncode == 0:
             return None
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=cwd, timeout=10).stdout.strip()
+                               text=True, cwd=where, timeout=10).stdout.strip()
         return rev.stdout.strip() + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return None

@@ -139,3 +139,28 @@ def test_this_code_trains_the_committed_runs_first_episodes(agent):
         env.close()
     committed = [float(row["reward"]) for row in run.train_rows()[:10]]
     assert [r.reward for r in trained.training_records] == committed
+
+
+def test_the_git_revision_is_the_codes_wherever_the_command_runs(tmp_path, monkeypatch):
+    """A run records the revision of the checkout the package came from, not of the current directory; an
+    installed copy (here: an ignored folder of a checkout, like its .venv) and a folder outside git record None."""
+    import subprocess
+
+    from videodrive.bench.provenance import PACKAGE_DIR, git_revision
+
+    here = git_revision()
+    if here is None:
+        pytest.skip(f"the package at {PACKAGE_DIR} is not in a git checkout")
+    other = tmp_path / "other"
+    other.mkdir()
+    subprocess.run(["git", "init", "-q", str(other)], check=True)
+    (other / ".gitignore").write_text("venv/\n")
+    (other / "venv").mkdir()
+    subprocess.run(["git", "-C", str(other), "add", ".gitignore"], check=True)
+    subprocess.run(["git", "-C", str(other), "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x"], check=True)
+    monkeypatch.chdir(other)  # the command run from another project's checkout
+    assert git_revision() == here
+    assert git_revision(other) not in (None, here)
+    assert git_revision(other / "venv") is None
+    if subprocess.run(["git", "rev-parse"], cwd=tmp_path, capture_output=True).returncode != 0:  # not in any repo
+        assert git_revision(tmp_path) is None
