@@ -159,6 +159,7 @@ def test_the_git_revision_is_the_codes_wherever_the_command_runs(tmp_path, monke
     subprocess.run(["git", "-C", str(other), "add", ".gitignore"], check=True)
     subprocess.run(["git", "-C", str(other), "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x"], check=True)
     monkeypatch.chdir(other)  # the command run from another project's checkout
+    git_revision.cache_clear()
     assert git_revision() == here
     assert git_revision(other) not in (None, here)
     assert git_revision(other / "venv") is None
