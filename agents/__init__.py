@@ -115,6 +115,14 @@ def display_name(name: str) -> str:
     return AGENTS[name].display_name if name in AGENTS else name
 
 
+def config_keys(name: str) -> frozenset[str]:
+    """The settings agent ``name`` takes as overrides: its ``Config`` dataclass's fields (none for a baseline)."""
+    from dataclasses import fields
+
+    config = AGENTS[name].Config
+    return frozenset(f.name for f in fields(config)) if config is not None else frozenset()
+
+
 def paper_learners() -> list[str]:
     """The paper's five learners, in registry order."""
     return [name for name in AGENTS if AGENTS[name].paper_learner]

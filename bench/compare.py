@@ -34,6 +34,9 @@ from videodrive.bench.tables import Grid, RunData
 #: run computes: the git revision, the package versions (listed, since they can move floats), the paths of the
 #: video, the cache and the model files (their SHA-256s are compared), and the profile's prose.
 EXPECTED = ("git", "versions.*", "env_spec", "env_config.cache_dir", "*.model", "profile.description")
+#: config.json fields added after runs were made, with what a record made before them had in effect: absent on
+#: one side and this value on the other is no difference (it is how the code reads such a record, too).
+ADDED_LATER: dict[str, Any] = {"agent_config.channels_last": False, "profile.agent_options": {}}
 #: Verdicts of a cell that do not make the stores disagree.
 AGREEING = ("identical", "agree", "untestable")
 ABSENT = "(absent)"
@@ -120,8 +123,8 @@ class RunPair:
     def config_differences(self) -> tuple[dict[str, tuple[Any, Any]], dict[str, tuple[Any, Any]]]:
         """(differing fields, differing fields of :data:`EXPECTED`): dotted field → (value in A, value in B)."""
         fa, fb = flatten(self.a.config), flatten(self.b.config)
-        differ = {k: (fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(fa.keys() | fb.keys())
-                  if fa.get(k, ABSENT) != fb.get(k, ABSENT)}
+        read = lambda f, k: f.get(k, ADDED_LATER.get(k, ABSENT))  # noqa: E731  (a field added later: as the code reads it)
+        differ = {k: (fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(fa.keys() | fb.keys()) if read(fa, k) != read(fb, k)}
         expected = {k: v for k, v in differ.items() if any(fnmatch(k, p) for p in EXPECTED)}
         return {k: v for k, v in differ.items() if k not in expected}, expected
 
@@ -291,4 +294,4 @@ def compare_stores(a: str | Path, b: str | Path, preset: str | None = None) -> C
     return compare_grids(grid_a, grid_b, (str(a), str(b)))
 
 
-__all__ = ["EXPECTED", "Comparison", "Estimate", "agreement", "compare_grids", "compare_stores", "markdown"]
+__all__ = ["ADDED_LATER", "EXPECTED", "Comparison", "Estimate", "agreement", "compare_grids", "compare_stores", "markdown"]

@@ -26,7 +26,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 import videodrive.envs  # noqa: F401  (registers the env ids)
-from videodrive.agents import AGENTS, check_agent_name, check_preset_name
+from videodrive.agents import AGENTS, check_agent_name, check_preset_name, config_keys
 from videodrive.bench.env_specs import parse_env_spec
 from videodrive.bench.executors import make_executor
 from videodrive.bench.profiles import Profile
@@ -154,6 +154,7 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
     for agent in profile.agents:
         check_agent_name(agent)
     check_preset_name(profile.preset)
+    options = agent_options(profile)
     envs, notes = resolve_envs(profile, data)
     specs = []
     for name, env_spec, env_config in envs:
@@ -161,8 +162,21 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
             preset = profile.preset if AGENTS[agent].learns else NO_PRESET
             for seed in range(profile.seeds):
                 specs.append(RunSpec(RunKey(name, agent, preset, seed), env_spec, env_config, profile.episodes,
-                                     profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir)))
+                                     profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir),
+                                     options[agent]))
     return specs, notes
+
+
+def agent_options(profile: Profile) -> dict[str, dict[str, Any]]:
+    """Each agent's share of the profile's ``agent_options``: the keys its config has. A key that no agent of the
+    profile has is a :class:`ConfigError` naming the keys they do have."""
+    have = {agent: config_keys(agent) for agent in profile.agents}
+    unknown = sorted(set(profile.agent_options) - set().union(*have.values()))
+    if unknown:
+        valid = sorted(set().union(*have.values()))
+        raise ConfigError(f"profile {profile.name!r}: agent_options {unknown} is a setting of none of its agents "
+                          f"{list(profile.agents)}; their settings are {valid}")
+    return {agent: {k: v for k, v in profile.agent_options.items() if k in keys} for agent, keys in have.items()}
 
 
 def prepare_envs(specs: Sequence[RunSpec], progress: bool = True) -> None:

@@ -62,6 +62,10 @@ class Profile:
         "config keys for every adapter env, by env name: {'TorcsOval-v0': {...}}",
         of_type(dict, "a table of env name → config table", lambda v: all(isinstance(t, dict) for t in v.values())),
         factory=dict)
+    agent_options: dict[str, Any] = _key(
+        "agent config keys, each given to every agent of the profile whose config has it: {channels_last = true} "
+        "runs the learners' convolutions channels-last (faster on a CPU, other floats: docs/design.md); a key no "
+        "agent of the profile has is refused", of_type(dict, "a table of agent config keys"), factory=dict)
     detector: str = _key("the object detector for real clips, relative to the data folder's models/",
                          of_type(str, "a model file name"), "yolo-fastest-1.1/yolo-fastest-1.1-320.onnx")
     lanes: str = _key("the lane backend for real clips", of_type(str, "a lane backend name"), "hough")

@@ -39,6 +39,7 @@ class RunSpec:
     test: bool = True
     profile: dict[str, Any] = field(default_factory=dict)
     cache_dir: str | None = None
+    agent_options: dict[str, Any] = field(default_factory=dict)  # the profile's agent_options this agent takes
 
     @property
     def preset(self) -> str | None:
@@ -75,7 +76,7 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
     name = spec.key.agent
     env = make_env(spec.env_spec, "train", spec.cache_dir, **spec.env_config)
     try:
-        agent = make_agent(name, env.unwrapped, seed=spec.key.seed, preset=spec.preset)
+        agent = make_agent(name, env.unwrapped, seed=spec.key.seed, preset=spec.preset, **spec.agent_options)
         run.write_config({
             "env_spec": spec.env_spec, "env_config": env_config(env, spec.env_config),
             "agent_config": agent_config(agent), "episodes": spec.episodes, "profile": spec.profile,

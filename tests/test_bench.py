@@ -233,3 +233,19 @@ def test_runs_of_two_presets_are_never_pooled(tmp_path, capsys):
     assert "presets ['fast', 'tuned']" in capsys.readouterr().err
     assert cli.main(["report", "--results", str(results), "--reports", str(tmp_path / "r"), "--preset", "fast"]) == 0
     assert "preset fast" in (tmp_path / "r" / "table1.md").read_text()
+
+
+def test_a_profiles_agent_options_reach_the_agents_that_take_them(tmp_path):
+    """``agent_options`` goes to every agent whose config has the key, is recorded in its runs' config, and a key
+    no agent of the profile takes is refused before anything runs, with the keys they do take."""
+    text = ('envs = ["synthetic:straight-day"]\nagents = ["pg-ma", "random"]\nepisodes = 3\nseeds = 1\nwindow = 3\n'
+            'env_config = { w = 64, max_chunks = 4 }\n')
+    good, bad = tmp_path / "layout.toml", tmp_path / "typo.toml"
+    good.write_text(text + "agent_options = { channels_last = true }\n")
+    bad.write_text(text + "agent_options = { channels_lst = true }\n")
+    results, _ = bench(tmp_path, "options", "--profile", str(good))
+    runs = {r.key.agent: r for r in ResultStore(results).runs()}
+    assert runs["pg-ma"].config()["agent_config"]["channels_last"] is True
+    assert runs["random"].config()["agent_config"] is None and runs["random"].finished
+    with pytest.raises(ConfigError, match=r"\['channels_lst'\] is a setting of none of its agents .*'channels_last'"):
+        plan(load_profile(bad))

@@ -7,7 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from helpers.sealed_store import SEEDS, add_run, make_store, rewards
+from helpers.sealed_store import PROFILE, SEEDS, add_run, make_store, rewards
 
 from videodrive.bench import cli
 from videodrive.bench.compare import Comparison, Estimate, agreement, compare_stores, markdown
@@ -101,6 +101,19 @@ def test_config_differences_are_listed_apart_from_the_expected_ones(tmp_path):
     assert "| `agent_config.lr` | `0.001` | `0.0001` | 3: " in config and "`git`" not in config.split("## Runs that differ")[1]
     assert "| `git` | `0123abc` | `fedcba9` | 3: " in expected and "`versions.torch`" in expected
     assert "3 differ in config" in text
+
+
+@pytest.mark.parametrize("later, differs", [(False, False), (True, True)])
+def test_a_field_added_later_is_no_difference_at_the_value_old_records_had(tmp_path, later, differs):
+    """A record made before ``channels_last`` existed (no such field) pairs with one that has it off without a
+    difference, and with one that has it on with the difference named."""
+    a, b = stores(tmp_path)
+    for seed in SEEDS:
+        add_run(b, ENV, "pg-ma", seed, config={"agent_config": {"lr": 1e-3, "channels_last": later},
+                                               "profile": {**PROFILE, "agent_options": {}}})
+    learner = [p.config_differences()[0] for p in compare_stores(a.root, b.root).pairs if p.a.key.agent == "pg-ma"]
+    assert len(learner) == 3
+    assert all(d == ({"agent_config.channels_last": ("(absent)", True)} if differs else {}) for d in learner)
 
 
 def test_two_bench_runs_on_this_machine_are_bitwise_identical(tmp_path):
