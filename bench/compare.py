@@ -123,8 +123,12 @@ class RunPair:
     def config_differences(self) -> tuple[dict[str, tuple[Any, Any]], dict[str, tuple[Any, Any]]]:
         """(differing fields, differing fields of :data:`EXPECTED`): dotted field → (value in A, value in B)."""
         fa, fb = flatten(self.a.config), flatten(self.b.config)
-        read = lambda f, k: f.get(k, ADDED_LATER.get(k, ABSENT))  # noqa: E731  (a field added later: as the code reads it)
-        differ = {k: (fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(fa.keys() | fb.keys()) if read(fa, k) != read(fb, k)}
+
+        def in_effect(fields: dict[str, Any], k: str) -> Any:  # a field added later reads as the old code had it
+            return fields.get(k, ADDED_LATER.get(k, ABSENT))
+
+        differ = {k: (fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(fa.keys() | fb.keys())
+                  if in_effect(fa, k) != in_effect(fb, k)}
         expected = {k: v for k, v in differ.items() if any(fnmatch(k, p) for p in EXPECTED)}
         return {k: v for k, v in differ.items() if k not in expected}, expected
 
