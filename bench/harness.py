@@ -171,11 +171,11 @@ def agent_options(profile: Profile) -> dict[str, dict[str, Any]]:
     """Each agent's share of the profile's ``agent_options``: the keys its config has. A key that no agent of the
     profile has is a :class:`ConfigError` naming the keys they do have."""
     have = {agent: config_keys(agent) for agent in profile.agents}
-    unknown = sorted(set(profile.agent_options) - set().union(*have.values()))
+    valid = set().union(*have.values())
+    unknown = sorted(set(profile.agent_options) - valid)
     if unknown:
-        valid = sorted(set().union(*have.values()))
         raise ConfigError(f"profile {profile.name!r}: agent_options {unknown} is a setting of none of its agents "
-                          f"{list(profile.agents)}; their settings are {valid}")
+                          f"{list(profile.agents)}; their settings are {sorted(valid)}")
     return {agent: {k: v for k, v in profile.agent_options.items() if k in keys} for agent, keys in have.items()}
 
 

@@ -4,18 +4,21 @@ cache schema and package versions against the code's (provenance.version_differe
 from __future__ import annotations
 
 import copy
+import subprocess
 from pathlib import Path
 from typing import Any
 
 import pytest
 from helpers.sealed_store import add_run, make_store
 
-from videodrive.bench.harness import real_perception
+from videodrive.agents import make_agent
+from videodrive.bench.harness import make_env, real_perception
 from videodrive.bench.profiles import load_profile
-from videodrive.bench.provenance import package_versions, store_notes, version_differences
-from videodrive.bench.store import ResultStore
+from videodrive.bench.provenance import PACKAGE_DIR, git_revision, package_versions, store_notes, version_differences
+from videodrive.bench.store import ResultStore, RunKey
 from videodrive.bench.tables import header, load_grid, write_claims, write_summary
 from videodrive.envs.cache import SCHEMA_VERSION
+from videodrive.envs.highway.config import OWNED_KEYS
 from videodrive.envs.perception import MODEL_FREE_PERCEPTION, build_cache, canonical_perception
 from videodrive.envs.perception.base import LANE_BACKENDS
 
@@ -125,11 +128,6 @@ def test_this_code_trains_the_committed_runs_first_episodes(agent):
     to the last bit (PG-MA's two batches of K = 5 with its first update between them, A2C-MA's update after each
     episode). 10, not 8: a budget that ends inside a PG batch plays that batch's last episodes fewer side by side,
     which samples other actions. On another machine floats may differ and runs drift apart (README)."""
-    from videodrive.agents import make_agent
-    from videodrive.bench.harness import make_env
-    from videodrive.bench.store import RunKey
-    from videodrive.envs.highway.config import OWNED_KEYS
-
     run = ResultStore(REPO / "results" / "default").run(RunKey("TorcsOval-v0", agent, "fast", 0))
     config = run.config()
     env = make_env(config["env_spec"], "train", **{k: v for k, v in config["env_config"].items() if k not in OWNED_KEYS})
@@ -144,10 +142,6 @@ def test_this_code_trains_the_committed_runs_first_episodes(agent):
 def test_the_git_revision_is_the_codes_wherever_the_command_runs(tmp_path, monkeypatch):
     """A run records the revision of the checkout the package came from, not of the current directory; an
     installed copy (here: an ignored folder of a checkout, like its .venv) and a folder outside git record None."""
-    import subprocess
-
-    from videodrive.bench.provenance import PACKAGE_DIR, git_revision
-
     here = git_revision()
     if here is None:
         pytest.skip(f"the package at {PACKAGE_DIR} is not in a git checkout")

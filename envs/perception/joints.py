@@ -11,10 +11,11 @@ a lane has is *paint running beside it, parallel to it*. So, on the contrast
 image ``v`` of the search region (rows ``0..h``):
 
 1. :func:`dark_segments`: Canny on the *dark* ridge (the row mean minus the
-   pixel), and Hough on its edges next to :func:`groove_pixels` only, long pieces, kept where the dark excess beats the bright
-   one (the reverse of the paint test) and where the line is darker than the
-   road on both sides of it (:func:`groove_depth`: a groove, not the dark rim
-   beside a painted stripe);
+   pixel), and Hough on its edges next to :func:`groove_pixels` only; long
+   pieces, kept where the dark excess beats the bright one (the reverse of
+   the paint test) and where the line is darker than the road on both sides
+   of it (:func:`groove_depth`: a groove, not the dark rim beside a painted
+   stripe);
 2. :func:`joint_lines`: collinear pieces merged into lines ``x = a + b·y``,
    and :func:`near_lines` of them the near parts of lines of the road (steep,
    reaching the lower half of the region: not a far rail or kerb);
