@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from videodrive.agents.base import config_dict
+from videodrive.agents.network_config import NetworkConfig
 from videodrive.envs.errors import CheckpointError
 
 FORMAT = "videodrive-agent"
@@ -85,10 +87,21 @@ def upgrade_v1(data: dict[str, Any]) -> dict[str, Any]:
             "state": {"rng": rng, "counters": counters, "algorithm": old}}
 
 
+def saved_spaces(data: dict[str, Any]) -> dict[str, Any] | None:
+    """The spaces checkpoint ``data`` was saved for, its network sizes completed with the defaults of fields that
+    :class:`~videodrive.agents.network_config.NetworkConfig` gained later (``conv_stride``, ``max_pool``), which a
+    network saved before them had in effect."""
+    spaces = data["spaces"]
+    if spaces is None or not isinstance(spaces.get("network"), dict):
+        return spaces
+    return {**spaces, "network": {**config_dict(NetworkConfig()), **spaces["network"]}}
+
+
 def check_spaces(data: dict[str, Any], spaces: dict[str, Any], path: str | os.PathLike[str]) -> None:
     """Raise :class:`CheckpointError` when checkpoint ``data`` was saved for other ``spaces`` (action sizes, map, network)."""
-    if data["spaces"] is not None and data["spaces"] != spaces:
-        diff = {k: (data["spaces"].get(k), v) for k, v in spaces.items() if data["spaces"].get(k) != v}
+    saved = saved_spaces(data)
+    if saved is not None and saved != spaces:
+        diff = {k: (saved.get(k), v) for k, v in spaces.items() if saved.get(k) != v}
         raise CheckpointError(
             f"{path} was saved for other spaces or another network shape: (checkpoint, this env) = {diff}; "
             "load it with the env and preset it was trained with"

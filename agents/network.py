@@ -8,7 +8,9 @@ their heads (logits, values, advantages) on top. Sizes live in the frozen
 
 * map branch: 4 × (conv 5×5, no padding → ReLU → 2×2 max-pool) with 8, 16, 32,
   64 channels; at 224² that flattens to 64·10·10 = 6400; then fully connected
-  6400 → 2000 → 500 (ReLU). A uint8 map is scaled to [0, 1] here.
+  6400 → 2000 → 500 (ReLU). A uint8 map is scaled to [0, 1] here. A preset may
+  stride the convs instead of pooling after them (``conv_stride=2, max_pool=False``:
+  each block halves the side as a conv + pool does, at a quarter of the conv's work).
 * scalar branch (eq. 1): scalar i gets its own affine embedding
   ``E_i(s) = s·u_i + v_i ∈ R^e`` (e = 10); its score is
   ``c_i = Vᵀ tanh(W E_i + b)`` (W ∈ R^{d×e}, b, V ∈ R^d, d = 10), the weights
@@ -115,7 +117,8 @@ class Torso(nn.Module):
         c, h, w = self.map_shape
         layers: list[nn.Module] = [nn.AvgPool2d(config.pool_input)] if config.pool_input > 1 else []
         for out in config.conv_channels:
-            layers += [nn.Conv2d(c, out, config.kernel), nn.ReLU(), nn.MaxPool2d(2)]
+            layers += [nn.Conv2d(c, out, config.kernel, stride=config.conv_stride), nn.ReLU()]
+            layers += [nn.MaxPool2d(2)] if config.max_pool else []
             c = out
         layers.append(nn.Flatten())
         n = c * conv_output_size(h, config) * conv_output_size(w, config)
@@ -143,7 +146,7 @@ class Torso(nn.Module):
         """Features of maps already through :func:`prepare_maps` (with this torso's ``pool_input``)."""
         x = prepared.float() / 255.0 if prepared.dtype == torch.uint8 else prepared
         for conv in self._convs:
-            x = torch.relu(max_pool_2x2(conv(x)))
+            x = torch.relu(max_pool_2x2(conv(x)) if self.config.max_pool else conv(x))
         x = x.flatten(1)
         for fc in self._fcs:
             x = torch.relu(fc(x))

@@ -25,6 +25,33 @@
   against 1.20 and an update of 32 maps 9.2 ms against 34.9 (one thread), while
   the (4, 8) channels cost 1.01 / 32.9 ms — the 56² convolutions, not the channel
   counts, are what the fast network's time goes to.
+* ``lean``: ``fast`` with each conv strided 2 instead of followed by a 2×2
+  max-pool (``conv_stride=2, max_pool=False``): the same sides (at w = 224:
+  56² → 26² → 11², 1936 features), a quarter of the convolutions' work, and
+  every other setting ``fast``'s. Measured (issue 16, 2026-12-18):
+
+  - speed (tests/benchmarks/test_learner_throughput.py, one thread,
+    solidWhiteRight, against the reference path of 979b048, in the same run):
+    pg-ma 5.31×, a2c-ma 1.91×, dueling-dqn-sa 7.41× (``fast`` on the new path:
+    2.44×, 1.28×, 2.99×);
+  - where the default profile runs (the three real clips at w = 224, its env
+    config, 300 episodes, seeds 0–4, the five learners; the store is
+    ``results/lean-check``): ``videodrive report --compare results/default
+    results/lean-check`` found 11 of the 15 Table 1 cells agreeing within the
+    seeds' 95 % intervals. The four that differ are Dueling DQN's on every
+    clip, higher with ``lean`` (IQM 16.55 / 16.03 / 15.38 against 15.02 /
+    14.65 / 14.05), and night's PG-SA, lower (18.43 against 31.17; its seeds
+    spread widely with both). A run took 9–36 s (mean per cell) against
+    30–155 s in the committed ``fast`` grid, made on another day;
+  - on the learning check (its setting above, seeds 0–9; random 0.43), the
+    mean last-50 with ``lean`` / ``fast``: pg-ma 5.35 / 7.04, pg-sa 1.67 /
+    2.26, a2c-ma 14.54 / 14.64, a2c-sa 11.58 / 14.24, dueling-dqn-sa 8.81 /
+    8.70. The 95 % bootstrap interval of each difference holds 0 (pg-ma
+    [−3.86, 0.53], a2c-sa [−6.26, 0.97]); the 96² map there leaves the strided
+    convs 24² → 10² → 3², coarser than the default's 56².
+
+  The committed stores are ``fast``'s, so the profiles keep ``fast``
+  (docs/design.md "What a training step costs").
 * ``tuned``: ``paper`` with lr 1e-4 for the paper's learners (the SB3
   references keep their SB3 learning rates). Measured on
   synthetic:straight-day at w = 224 (pg-ma, seed 0): with ``paper`` the mean
@@ -48,6 +75,9 @@ from videodrive.envs.errors import ConfigError
 #: The ``fast`` preset's network (see the module docstring).
 FAST_NETWORK = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32)
 
+#: The ``lean`` preset's network: ``fast``'s with each conv strided 2 instead of max-pooled after (see the docstring).
+LEAN_NETWORK = NetworkConfig(conv_channels=(8, 16), pool_input=4, conv_stride=2, max_pool=False, fc=(64,), out_features=32)
+
 #: Who a preset's overrides apply to besides an agent's own name: every agent, or the paper's five learners.
 ALL_AGENTS = "*"
 PAPER_LEARNERS = "paper-learners"
@@ -67,6 +97,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "tuned": {PAPER_LEARNERS: {"lr": 1e-4}},
 }
+PRESETS["lean"] = {**PRESETS["fast"], ALL_AGENTS: {**PRESETS["fast"][ALL_AGENTS], "network": LEAN_NETWORK}}
 
 
 def preset_config(agent_cls: type, preset: str, **overrides: Any):

@@ -116,6 +116,20 @@ def test_a_field_added_later_is_no_difference_at_the_value_old_records_had(tmp_p
     assert all(d == ({"agent_config.channels_last": ("(absent)", True)} if differs else {}) for d in learner)
 
 
+@pytest.mark.parametrize("stride, pool", [(1, True), (2, False)])
+def test_network_fields_added_later_are_no_difference_at_their_old_values(tmp_path, stride, pool):
+    """Records made before ``conv_stride`` and ``max_pool`` existed had stride 1 and max-pooling in effect: a
+    record with those is no difference, one with the strided network (``lean``) differs in both fields."""
+    a, b = stores(tmp_path)
+    for seed in SEEDS:
+        add_run(b, ENV, "pg-ma", seed, config={"agent_config": {"lr": 1e-3, "network": {"conv_stride": stride, "max_pool": pool}},
+                                               "profile": PROFILE})
+    learner = [p.config_differences()[0] for p in compare_stores(a.root, b.root).pairs if p.a.key.agent == "pg-ma"]
+    expected = {} if stride == 1 else {"agent_config.network.conv_stride": ("(absent)", 2),
+                                       "agent_config.network.max_pool": ("(absent)", False)}
+    assert len(learner) == 3 and all(d == expected for d in learner)
+
+
 def test_two_bench_runs_on_this_machine_are_bitwise_identical(tmp_path):
     """The same grid run twice here gives the same runs, bit for bit; the seeds only one store has are named."""
     roots = [tmp_path / "a", tmp_path / "b"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import csv
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -16,8 +17,9 @@ from videodrive.agents import AGENTS, load_agent, make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout, resolve_device
 from videodrive.agents.network import NetworkConfig, ScalarAttention, Torso, map_shape, min_map_size, obs_to_tensors
+from videodrive.agents.network_config import conv_output_size
 from videodrive.agents.policy import ActorSet
-from videodrive.agents.presets import FAST_NETWORK
+from videodrive.agents.presets import FAST_NETWORK, LEAN_NETWORK
 from videodrive.agents.returns import discounted_returns, dueling_q, next_values, td_advantages, td_targets
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.episode import play_episode
@@ -163,6 +165,68 @@ def test_map_too_small_is_a_clear_error():
         map_shape(small, NetworkConfig())
 
 
+#: Strided convs in place of conv + max-pool (the ``lean`` preset's way of halving a side).
+STRIDED = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32, conv_stride=2, max_pool=False)
+
+
+def conv_features(config: NetworkConfig, size: int) -> int:
+    """How many features the torso's conv stack (pools, convs, ReLUs, flatten) really gives a size² map; 0 where
+    torch refuses a map that small."""
+    layers = Torso((2, 512, 512), config).cnn
+    x = torch.zeros(1, 2, size, size)
+    try:
+        for layer in layers:
+            if isinstance(layer, torch.nn.Linear):
+                break
+            x = layer(x)
+    except RuntimeError:
+        return 0
+    return x.shape[-1]
+
+
+@pytest.mark.parametrize("config", [NetworkConfig(), FAST_NETWORK, STRIDED, TINY])
+def test_min_map_size_is_the_smallest_side_the_layers_take(config):
+    """Against the layers themselves: the smallest side gives features and one less gives none, and
+    conv_output_size is the side the layers give, for every size up to well beyond it."""
+    smallest = min_map_size(config)
+    assert conv_features(config, smallest) > 0 and conv_features(config, smallest - 1) == 0
+    for size in range(smallest, smallest + 40):
+        assert conv_features(config, size) == config.conv_channels[-1] * conv_output_size(size, config) ** 2
+
+
+def test_strided_torso_halves_each_side_like_conv_and_pool():
+    """224² through the strided network: 56 → 26 → 11 (16·11·11 = 1936), as through the fast one; no max-pool."""
+    fast, strided = Torso((2, 224, 224), FAST_NETWORK), Torso((2, 224, 224), STRIDED)
+    assert fast._fcs[0].in_features == strided._fcs[0].in_features == 16 * 11 * 11
+    assert not any(isinstance(m, torch.nn.MaxPool2d) for m in strided.cnn)
+    assert all(m.stride == (2, 2) for m in strided._convs)
+    maps = torch.randint(0, 255, (3, 2, 224, 224), dtype=torch.uint8)
+    scalars = torch.rand(3, 6)
+    from videodrive.agents.network import prepare_maps
+
+    with torch.no_grad():
+        assert torch.equal(strided(maps, scalars), strided.forward_prepared(prepare_maps(maps, 4), scalars))
+
+
+def test_a_checkpoint_saved_before_the_stride_fields_still_loads(env, tmp_path):
+    """A checkpoint whose recorded network lacks ``conv_stride`` and ``max_pool`` (saved before they existed)
+    loads: it had stride 1 and max-pooling in effect, the defaults. With another stride it is refused."""
+    from videodrive.agents import checkpoint
+
+    agent = tiny("pg-ma", env)
+    path = agent.save(tmp_path / "pg.pt")
+    data = torch.load(path, weights_only=True)
+    for key in ("conv_stride", "max_pool"):
+        del data["spaces"]["network"][key]
+        del data["config"]["config"]["network"][key]
+    torch.save(data, path)
+    loaded = load_agent("pg-ma", path, env)
+    assert loaded.config.network == agent.config.network
+    assert checkpoint.saved_spaces(data) == agent.spaces()
+    with pytest.raises(CheckpointError, match=r"network"):
+        load_agent("pg-ma", path, env, network=STRIDED)
+
+
 def test_wrong_observation_space_is_a_clear_error(env):
     wrong = gym.wrappers.TransformObservation(env, lambda o: o["map"], env.observation_space["map"])
     with pytest.raises(SpaceError, match=r"observation space .* expected Dict\(map="):
@@ -193,7 +257,7 @@ def test_registry_has_every_name():
 def test_unknown_names_list_the_valid_ones(env):
     with pytest.raises(ConfigError, match=r"unknown agent 'pg-xx'; choose one of \['a2c-ma'"):
         make_agent("pg-xx", env)
-    with pytest.raises(ConfigError, match=r"unknown preset 'huge'; choose one of \['fast', 'paper', 'tuned'\]"):
+    with pytest.raises(ConfigError, match=r"unknown preset 'huge'; choose one of \['fast', 'lean', 'paper', 'tuned'\]"):
         make_agent("pg-ma", env, preset="huge")
     with pytest.raises(ConfigError, match=r"unknown pg-ma setting\(s\) \['lrr'\]; valid settings are"):
         make_agent("pg-ma", env, lrr=1.0)
@@ -206,6 +270,10 @@ def test_presets_are_recorded(env):
     assert fast.config.network == FAST_NETWORK
     tuned = make_agent("a2c-ma", env, seed=0, preset="tuned", network=TINY)
     assert tuned.config.lr == 1e-4 and make_agent("sb3-a2c", env, seed=0, preset="tuned", network=TINY).config.lr == 7e-4
+    lean = make_agent("dueling-dqn-sa", env, seed=0, preset="lean")  # fast's settings, fast's network strided
+    assert lean.config.network == LEAN_NETWORK and lean.config == replace(
+        make_agent("dueling-dqn-sa", env, seed=0, preset="fast").config, network=LEAN_NETWORK)
+    assert LEAN_NETWORK == replace(FAST_NETWORK, conv_stride=2, max_pool=False)
 
 
 def test_device_auto_picks_cuda_only_when_torch_sees_it():

@@ -1,7 +1,7 @@
 """Learning check: each learner's mean reward over its last 50 training episodes beats the random agent's.
 
 Setting (measured numbers in the issue's closing note): VideoDrive-v0 on
-synthetic:straight-day at w = 96, preset ``fast``, seed 0, one torch thread;
+synthetic:straight-day at w = 96, presets ``fast`` and ``lean``, seed 0, one torch thread;
 the random agent's mean is over 100 training-mode episodes (reset seeds 0..99).
 The CI version trains the paper's five learners with the per-learner episode
 budgets below (chosen from measured learning curves, with margin); the slow
@@ -39,19 +39,20 @@ def random_mean(env) -> float:
     return float(np.mean([play_episode(env, agent.predict, seed=k).reward for k in range(100)]))
 
 
-def last50_after_training(env, name: str, episodes: int) -> float:
+def last50_after_training(env, name: str, episodes: int, preset: str = PRESET) -> float:
     with torch_threads(1):
-        agent = make_agent(name, env, seed=SEED, preset=PRESET).learn(total_episodes=episodes)
+        agent = make_agent(name, env, seed=SEED, preset=preset).learn(total_episodes=episodes)
     rewards = [r.reward for r in agent.training_records]
     assert len(rewards) == episodes
     return float(np.mean(rewards[-50:]))
 
 
+@pytest.mark.parametrize("preset", [PRESET, "lean"])
 @pytest.mark.parametrize("name", list(CI_EPISODES))
-def test_learner_beats_random(env, random_mean, name):
-    last50 = last50_after_training(env, name, CI_EPISODES[name])
-    print(f"\n{name}: last-50 mean {last50:.2f} after {CI_EPISODES[name]} episodes; random {random_mean:.2f}")
-    assert last50 > random_mean, f"{name} after {CI_EPISODES[name]} episodes: {last50:.2f} ≤ random {random_mean:.2f}"
+def test_learner_beats_random(env, random_mean, name, preset):
+    last50 = last50_after_training(env, name, CI_EPISODES[name], preset)
+    print(f"\n{name} ({preset}): last-50 mean {last50:.2f} after {CI_EPISODES[name]} episodes; random {random_mean:.2f}")
+    assert last50 > random_mean, f"{name} ({preset}) after {CI_EPISODES[name]} episodes: {last50:.2f} ≤ random {random_mean:.2f}"
 
 
 @pytest.mark.slow

@@ -10,11 +10,13 @@ path and reports env steps per second of training (acting, env and updates toget
 * ``new``: ``prepared_maps=True, batched_play=True`` with the same network (and, since 2026-12-18, the torso's
   ``forward_prepared`` pooling before ReLU with :func:`~videodrive.agents.network.max_pool_2x2`: the same numbers);
 * ``new + channels_last``: the new path with the ``fast`` preset's network of today and its conv weights kept
-  channels-last (``channels_last=True``: faster CPU kernels, floats summed in another order).
+  channels-last (``channels_last=True``: faster CPU kernels, floats summed in another order);
+* ``new + lean`` and ``new + lean + channels_last``: the new path with the ``lean`` preset's network (``fast``'s
+  with strided convs in place of conv + max-pool: a quarter of the conv work), without and with channels-last.
 
 The paths take turns, two rounds, and each keeps its faster round, so that the machine's load hits them alike.
-For the new path it also reports the share of the run spent outside the networks' forward and backward passes
-and the optimiser (cProfile). Ratios are what to read: this machine's speed varies about 3× from day to day.
+For ``new + channels_last`` and ``new + lean`` it also reports the share of the run spent outside the networks'
+forward and backward passes and the optimiser (cProfile). Ratios are what to read: this machine's speed varies about 3× from day to day.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import videodrive.envs  # noqa: F401
 from helpers.torch_threads import torch_threads
 from videodrive.agents import make_agent
 from videodrive.agents.network_config import NetworkConfig
-from videodrive.agents.presets import FAST_NETWORK
+from videodrive.agents.presets import FAST_NETWORK, LEAN_NETWORK
 from videodrive.bench.harness import real_perception
 from videodrive.bench.profiles import load_profile
 from videodrive.envs import VIDEO_DRIVE_ID
@@ -43,6 +45,10 @@ FAST_979B048 = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_
 REFERENCE = {"prepared_maps": False, "batched_play": False, "network": FAST_979B048}
 NEW = {"prepared_maps": True, "batched_play": True, "network": FAST_979B048}
 NEW_CHANNELS_LAST = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK, "channels_last": True}
+NEW_LEAN = {"prepared_maps": True, "batched_play": True, "network": LEAN_NETWORK}
+NEW_LEAN_CHANNELS_LAST = {**NEW_LEAN, "channels_last": True}
+#: The paths whose time outside the networks is reported.
+PROFILED = {"new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN}
 #: Training episodes per measured run (PG: 6 updates of K = 5; DQN past learning_starts).
 EPISODES = {"pg-ma": 30, "a2c-ma": 20, "dueling-dqn-sa": 20, "sb3-ppo": 20}
 RESULTS: dict[tuple[str, str], float] = {}
@@ -102,7 +108,9 @@ def outside_networks_share(profile: Path) -> float:
 
 @pytest.mark.parametrize("name", list(EPISODES))
 def test_learner_throughput(benchmark, env, name, tmp_path):
-    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {"reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST}
+    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {
+        "reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN,
+        "new + lean + channels_last": NEW_LEAN_CHANNELS_LAST}
     best = {label: 0.0 for label in paths}
 
     def measure() -> None:
@@ -112,17 +120,17 @@ def test_learner_throughput(benchmark, env, name, tmp_path):
                     best[label] = max(best[label], steps_per_second(env, name, path))
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
-    share = None
+    shares = {}
     if name != "sb3-ppo":
-        with torch_threads(1):
-            steps_per_second(env, name, NEW_CHANNELS_LAST, profile=tmp_path / "new.prof")
-        share = outside_networks_share(tmp_path / "new.prof")
+        for label, path in PROFILED.items():
+            with torch_threads(1):
+                steps_per_second(env, name, path, profile=tmp_path / "new.prof")
+            shares[label] = outside_networks_share(tmp_path / "new.prof")
     line = ", ".join(f"{label} {sps:.0f} steps/s" for label, sps in best.items())
     ratios = {label: best[label] / best["reference"] for label in best if label != "reference"}
     print(f"\n{name}: {line}; " + ", ".join(f"{label}/reference {r:.2f}×" for label, r in ratios.items())
-          + (f"; outside forward/backward/Adam on the new path: {share:.0%}" if share is not None else ""))
+          + "".join(f"; outside forward/backward/Adam on {label}: {v:.0%}" for label, v in shares.items()))
     benchmark.extra_info.update({f"{label} steps/s": round(v, 1) for label, v in best.items()})
     benchmark.extra_info.update({f"{label}/reference": round(r, 3) for label, r in ratios.items()})
-    if share is not None:
-        benchmark.extra_info["outside networks share"] = round(share, 3)
+    benchmark.extra_info.update({f"outside networks share, {label}": round(v, 3) for label, v in shares.items()})
     RESULTS.update({(name, label): v for label, v in best.items()})
