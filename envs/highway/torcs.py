@@ -23,6 +23,7 @@ from videodrive.envs.config_rules import integer, number
 from videodrive.envs.highway import TORCS_OVAL_ID, geometry
 from videodrive.envs.highway.adapter import LayoutAdapter
 from videodrive.envs.highway.config import COMMON_DEFAULTS
+from videodrive.envs.highway.lane_lookup import PrunedRoadNetwork
 
 #: Every key TorcsOval-v0 sets (its own and the highway-env keys it changes); other highway-env keys pass through.
 DEFAULT_CONFIG: dict[str, Any] = {
@@ -98,6 +99,10 @@ class TorcsOvalEnv(LayoutAdapter, RacetrackEnvOval):
 
     def _native_action(self, action: np.ndarray) -> np.ndarray:
         return TorcsAction.physical(action)  # highway-env's action cost, on the physical action (not the index)
+
+    def _make_road(self) -> None:
+        super()._make_road()
+        self.road.network = PrunedRoadNetwork.of(self.road.network)  # the same lanes, the same lookups, faster
 
     def _reset(self) -> None:
         super()._reset()

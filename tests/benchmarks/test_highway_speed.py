@@ -18,12 +18,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
+from highway_env.envs.racetrack_env import RacetrackEnvOval
+from highway_env.road.road import RoadNetwork
 
 import videodrive  # noqa: F401  (registers every env)
 from videodrive.agents import make_agent
 from videodrive.envs.highway import HIGHWAY_META_ID, TORCS_OVAL_ID
 from videodrive.envs.highway.torcs import DEFAULT_CONFIG as TORCS_CONFIG
-from videodrive.envs.highway.torcs import TorcsAction
+from videodrive.envs.highway.lane_lookup import PrunedRoadNetwork
+from videodrive.envs.highway.torcs import TorcsAction, TorcsOvalEnv
 
 ROUNDS = 5
 STEPS = {"torcs": 300, "meta": 60}
@@ -131,3 +134,33 @@ def test_map_drawing_at_224(benchmark, env_id, config):
     benchmark.extra_info["ms"] = ms
     print(f"\nmap of {env_id} with {len(others)} other vehicles: {ms:.3f} ms")
     assert ms <= 2.0, f"the map took {ms:.2f} ms at 224×224, target ≤ 2 ms"
+
+
+class UnprunedTorcsOval(TorcsOvalEnv):
+    """TorcsOval-v0 with highway-env's own closest-lane lookup (every lane measured), the benchmark's reference."""
+
+    def _make_road(self) -> None:
+        RacetrackEnvOval._make_road(self)
+
+
+def test_pruned_lane_lookup_speeds_up_torcs_oval(benchmark):
+    """TorcsOval-v0 with the pruned lookup against highway-env's, on the same actions, one round each in turn;
+    both play the same trajectory to the last bit (the lookup returns the same lanes)."""
+    acts = adapter_actions("torcs")
+    envs = {"pruned": gym.make(TORCS_OVAL_ID).unwrapped, "highway-env's lookup": UnprunedTorcsOval()}
+    assert isinstance(envs["pruned"].road.network, PrunedRoadNetwork)
+    times: dict[str, list[float]] = {name: [] for name in envs}
+
+    def one_round() -> None:
+        for name, env in envs.items():
+            start = time.perf_counter()
+            replay(env, acts)
+            times[name].append(time.perf_counter() - start)
+
+    benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=1)
+    assert type(envs["highway-env's lookup"].road.network) is RoadNetwork
+    assert np.array_equal(envs["pruned"].vehicle.position, envs["highway-env's lookup"].vehicle.position)
+    rates = {name: len(acts) / min(t) for name, t in times.items()}
+    ratio = rates["pruned"] / rates["highway-env's lookup"]
+    benchmark.extra_info.update({f"{name} steps_per_s": r for name, r in rates.items()}, pruned_over_unpruned=ratio)
+    print("\n" + ", ".join(f"TorcsOval-v0 {name}: {r:,.1f} steps/s" for name, r in rates.items()) + f"; {ratio:.2f}×")
