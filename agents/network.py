@@ -83,12 +83,13 @@ class ScalarAttention(nn.Module):
 
 
 def prepare_maps(maps: torch.Tensor, pool: int) -> torch.Tensor:
-    """What a torso's conv stack consumes of a batch of uint8 maps: scaled to [0, 1] and average-pooled by
-    ``pool``; with ``pool == 1`` the uint8 map itself (its scaling, cheap, stays in the forward pass), so a
-    prepared map never takes more memory than the raw one."""
+    """What a torso's conv stack consumes of a batch of maps: uint8 ones scaled to [0, 1] (float ones, such as
+    SB3 hands its extractor, are taken as scaled already), then average-pooled by ``pool``; with ``pool == 1``
+    the map itself (a uint8 map's scaling, cheap, stays in the forward pass), so a prepared map never takes more
+    memory than the raw one."""
     if pool == 1:
         return maps
-    return F.avg_pool2d(maps.float() / 255.0, pool)
+    return F.avg_pool2d(maps.float() / 255.0 if maps.dtype == torch.uint8 else maps, pool)
 
 
 def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:

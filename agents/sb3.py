@@ -28,7 +28,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from videodrive.agents.base import Budget, Callback, NetworkAgent
 from videodrive.agents.learner import resolve_device
-from videodrive.agents.network import NetworkConfig, Torso, map_shape
+from videodrive.agents.network import NetworkConfig, Torso, map_shape, prepare_maps
 from videodrive.agents.training_log import EpisodeRecord, TrainingLog
 from videodrive.envs import layout
 from videodrive.envs.wrappers import FlattenAction
@@ -37,7 +37,9 @@ from videodrive.envs.wrappers import FlattenAction
 class TorsoExtractor(BaseFeaturesExtractor):
     """The paper's torso (:class:`~videodrive.agents.network.Torso`) as an SB3 features extractor.
 
-    SB3 hands the map already scaled to [0, 1] (it normalises uint8 image boxes).
+    SB3 hands the map already scaled to [0, 1] (it normalises uint8 image boxes). The torso runs its
+    ``forward_prepared`` on it, the same numbers as its plain ``forward``, bit for bit, for less (the learners'
+    path; docs/design.md "What a training step costs").
     """
 
     def __init__(self, observation_space: spaces.Dict, network: NetworkConfig = NetworkConfig()):
@@ -46,7 +48,8 @@ class TorsoExtractor(BaseFeaturesExtractor):
         self.torso = torso
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        return self.torso(observations["map"], observations["scalars"])
+        maps = prepare_maps(observations["map"], self.torso.config.pool_input)
+        return self.torso.forward_prepared(maps, observations["scalars"])
 
 
 @dataclass(frozen=True)

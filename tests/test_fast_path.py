@@ -22,7 +22,7 @@ from videodrive.agents import make_agent, paper_learners
 from videodrive.agents.base import episode_seed
 from videodrive.agents.learner import Rollout
 from videodrive.agents.network import NetworkConfig, Torso, max_pool_2x2, prepare_maps
-from videodrive.agents.presets import FAST_NETWORK
+from videodrive.agents.presets import FAST_NETWORK, LEAN_NETWORK
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.episode import play_episode, play_episodes
 
@@ -203,3 +203,43 @@ def test_channels_last_trains_the_same_within_float_tolerance_and_resumes_exactl
     resumed = load_agent(name, tmp_path / "ck.pt", env)
     assert resumed.config.channels_last
     assert _max_param_diff(straight, resumed.learn(total_episodes=10)) == 0.0
+
+
+@pytest.mark.parametrize("config", [FAST_NETWORK, NetworkConfig(fc=(32,), out_features=16), LEAN_NETWORK])
+def test_sb3_extractor_gives_the_plain_torso_numbers_bit_for_bit(config):
+    """SB3 hands its extractor float maps in [0, 1]; the extractor's prepared path gives the plain ``Torso.forward``'s
+    features and parameter gradients exactly."""
+    from gymnasium import spaces
+
+    from videodrive.agents.sb3 import TorsoExtractor
+
+    torch.manual_seed(2)
+    space = spaces.Dict({"map": spaces.Box(0, 255, (2, 96, 96), np.uint8), "scalars": spaces.Box(-1, 1, (6,), np.float32)})
+    extractor = TorsoExtractor(space, config)
+    plain = copy.deepcopy(extractor.torso)
+    maps = torch.zeros((4, 2, 96, 96))
+    maps[:, 0, :, 40:44] = 1.0
+    maps[2] = torch.randint(0, 256, (2, 96, 96)) / 255.0
+    obs = {"map": maps, "scalars": torch.randn(4, 6)}
+    with torch.no_grad():
+        assert torch.equal(extractor(obs), plain(obs["map"], obs["scalars"]))
+    extractor(obs).square().sum().backward()
+    plain(obs["map"], obs["scalars"]).square().sum().backward()
+    assert all(torch.equal(p.grad, q.grad) for p, q in zip(extractor.torso.parameters(), plain.parameters()))
+
+
+def test_sb3_dqn_trains_the_same_with_the_prepared_extractor(env, monkeypatch):
+    """From the same seed, SB3's DQN past its first updates ends with the same parameters whether its extractor
+    runs the torso's prepared path or the plain one (the path before it)."""
+    from videodrive.agents import sb3
+
+    def trained():
+        agent = make_agent("sb3-dqn", env, seed=3, preset="fast", algo={"learning_starts": 32, "train_freq": 4, "batch_size": 16})
+        agent.learn(total_episodes=6)
+        assert agent.model.num_timesteps > 64  # several updates
+        return [p.detach().clone() for p in agent.model.policy.parameters()]
+
+    new = trained()
+    monkeypatch.setattr(sb3.TorsoExtractor, "forward", lambda self, obs: self.torso(obs["map"], obs["scalars"]))
+    old = trained()
+    assert all(torch.equal(a, b) for a, b in zip(new, old))

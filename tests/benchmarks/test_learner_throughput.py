@@ -14,6 +14,9 @@ path and reports env steps per second of training (acting, env and updates toget
 * ``new + lean`` and ``new + lean + channels_last``: the new path with the ``lean`` preset's network (``fast``'s
   with strided convs in place of conv + max-pool: a quarter of the conv work), without and with channels-last.
 
+For sb3-ppo the reference runs SB3's extractor on the plain ``Torso.forward`` (as before issue 16), ``new`` on the
+torso's prepared path (the same numbers) and ``new + lean`` with the ``lean`` network.
+
 The paths take turns, two rounds, and each keeps its faster round, so that the machine's load hits them alike.
 For ``new + channels_last`` and ``new + lean`` it also reports the share of the run spent outside the networks'
 forward and backward passes and the optimiser (cProfile). Ratios are what to read: this machine's speed varies about 3× from day to day.
@@ -25,6 +28,7 @@ import cProfile
 import os
 import pstats
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import gymnasium as gym
@@ -32,7 +36,7 @@ import pytest
 
 import videodrive.envs  # noqa: F401
 from helpers.torch_threads import torch_threads
-from videodrive.agents import make_agent
+from videodrive.agents import make_agent, sb3
 from videodrive.agents.network_config import NetworkConfig
 from videodrive.agents.presets import FAST_NETWORK, LEAN_NETWORK
 from videodrive.bench.harness import real_perception
@@ -74,13 +78,29 @@ def _options(name: str, path: dict) -> dict:
     return dict(path)
 
 
+@contextmanager
+def sb3_extractor_path(path: dict):
+    """SB3's extractor on the reference path runs the plain ``Torso.forward``, as before issue 16; on the others
+    its prepared path (the same numbers, tests/test_fast_path.py)."""
+    if path is not REFERENCE:
+        yield
+        return
+    prepared = sb3.TorsoExtractor.forward
+    sb3.TorsoExtractor.forward = lambda self, obs: self.torso(obs["map"], obs["scalars"])
+    try:
+        yield
+    finally:
+        sb3.TorsoExtractor.forward = prepared
+
+
 def steps_per_second(env, name: str, path: dict, profile: Path | None = None) -> float:
     agent = make_agent(name, env, seed=0, preset="fast", **_options(name, path))
     profiler = cProfile.Profile() if profile else None
     t0 = time.perf_counter()
     if profiler:
         profiler.enable()
-    agent.learn(total_episodes=EPISODES[name])
+    with sb3_extractor_path(path):
+        agent.learn(total_episodes=EPISODES[name])
     if profiler:
         profiler.disable()
         profiler.dump_stats(profile)
@@ -108,7 +128,7 @@ def outside_networks_share(profile: Path) -> float:
 
 @pytest.mark.parametrize("name", list(EPISODES))
 def test_learner_throughput(benchmark, env, name, tmp_path):
-    paths = {"reference": REFERENCE} if name == "sb3-ppo" else {
+    paths = {"reference": REFERENCE, "new": NEW, "new + lean": NEW_LEAN} if name == "sb3-ppo" else {
         "reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN,
         "new + lean + channels_last": NEW_LEAN_CHANNELS_LAST}
     best = {label: 0.0 for label in paths}
