@@ -11,6 +11,7 @@ import os
 import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 from tqdm import tqdm
@@ -27,6 +28,21 @@ class EpisodeRecord:
     wall_time: float  # seconds since this learn() call began
     steps: int  # env steps so far, all episodes together
     frames: int = 0  # video frames the episode advanced (info["frame"] end − start)
+
+
+def earlier_attempts_seconds(wall_times: Sequence[float]) -> float:
+    """The training seconds of a run's attempts before its last, from its log's ``wall_time`` column.
+
+    ``wall_time`` counts from the start of each ``learn()`` call, so a resumed run's column drops where an attempt
+    ended; each attempt's time is its last value. An attempt whose last value is below the next attempt's first
+    (shorter than one of its episodes) shows no drop and is not counted.
+    """
+    total, last = 0.0, 0.0
+    for w in wall_times:
+        if w < last:
+            total += last
+        last = w
+    return total
 
 
 def training_budget(total_episodes: int | None, total_steps: int | None, max_episodes: int) -> tuple[int | None, int | None]:

@@ -210,6 +210,15 @@ class Run:
     def train_rewards(self) -> list[float]:
         return [float(r["reward"]) for r in self.train_rows()]
 
+    def seconds(self) -> float:
+        """The run's wall time over all its attempts: ``status.json``'s ``seconds`` (the last attempt's, set up and
+        test episode included) plus the training time of the attempts a ``--resume`` continued (from the
+        training log, :func:`~videodrive.agents.training_log.earlier_attempts_seconds`)."""
+        from videodrive.agents.training_log import earlier_attempts_seconds
+
+        earlier = earlier_attempts_seconds([float(r["wall_time"]) for r in self.train_rows() if r.get("wall_time")])
+        return float(self.status().get("seconds", 0.0)) + earlier
+
     def truncate_partial(self, episodes: int) -> None:
         """Keep the first ``episodes`` rows of the partial training log (what the checkpoint has seen)."""
         if not self.partial_csv.is_file():

@@ -54,7 +54,7 @@ class RunData:
     rewards: list[float]
     test: dict[str, Any] | None
     config: dict[str, Any]
-    seconds: float
+    seconds: float  # wall time over all attempts (store.Run.seconds)
     error: str | None = None
     sealed: bool = False  # finished with a seal (runs finished before sealing existed have none)
     corrupt: dict[str, str] = field(default_factory=dict)  # sealed file → how it no longer matches (Run.seal_problems)
@@ -70,7 +70,7 @@ class RunData:
                      "with --resume")
             config = {} if "config.json" in problems else run.config()
             return cls(run.key, "failed", [], None, config, float(st.get("seconds", 0.0)), error, True, problems)
-        return cls(run.key, st["status"], run.train_rewards(), run.test(), run.config(), float(st.get("seconds", 0.0)),
+        return cls(run.key, st["status"], run.train_rewards(), run.test(), run.config(), run.seconds(),
                    st.get("error"), problems is not None)
 
 
@@ -571,8 +571,8 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
              f"Result store `{store.root}`: {f['runs']} runs ({f['finished']} finished, {f['failed']} failed); "
              f"profile {', '.join(f['profiles'])}, preset {', '.join(f['presets']) or '—'}, seeds {f['seeds']}; "
              f"Table 1 averages the last {f['window']} training episodes.", "",
-             f"Run time: {f['wall_s'] / 3600:.2f} h summed over the runs (each run's own wall time; with several "
-             f"workers the grid took less). Code revision(s): {', '.join(f['revisions'])}.", ""]
+             f"Run time: {f['wall_s'] / 3600:.2f} h summed over the runs (each run's own wall time, with the "
+             f"attempts a --resume continued; with several workers the grid took less). Code revision(s): {', '.join(f['revisions'])}.", ""]
     lines += _provenance_lines(grid)
     for name, prof in sorted(profiles.items(), key=lambda kv: str(kv[0])):
         lines += [f"Profile *{name}*: envs {prof.get('envs')}, agents {prof.get('agents')}, {prof.get('episodes')} "

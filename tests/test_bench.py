@@ -146,6 +146,36 @@ def test_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_run(tmp_path):
     assert leftovers == []
 
 
+@pytest.mark.parametrize("wall_times, earlier", [([0.5, 1.0, 1.5], 0.0), ([0.5, 1.0, 1.5, 0.4, 0.9], 1.5),
+                                                 ([1.0, 2.0, 0.3, 0.7, 0.2, 0.6], 2.7), ([], 0.0)])
+def test_earlier_attempts_seconds_are_where_the_wall_time_drops(wall_times, earlier):
+    from videodrive.agents.training_log import earlier_attempts_seconds
+
+    assert earlier_attempts_seconds(wall_times) == pytest.approx(earlier)
+
+
+def test_a_resumed_run_counts_the_time_of_its_earlier_attempts(tmp_path):
+    """status.json's seconds are the last attempt's; the run's (and the report's) wall time adds the training
+    time of the attempts before it, read from the training log."""
+    from videodrive.bench.store import RunKey
+    from videodrive.bench.tables import load_grid
+
+    store = ResultStore(tmp_path / "store")
+    store.create()
+    for seed, walls in ((0, [10.0, 20.0, 30.0]), (1, [10.0, 20.0, 5.0, 15.0])):  # seed 1 was killed after 20 s
+        run = store.run(RunKey("synthetic_straight-day", "pg-ma", "fast", seed))
+        run.begin()
+        run.write_config({"profile": {"name": "test"}})
+        with open(run.train_csv, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["episode", "reward", "length", "termination", "wall_time", "steps", "frames"])
+            writer.writerows([[k + 1, 1.0, 5, "end_of_episode", w, 5 * (k + 1), 5] for k, w in enumerate(walls)])
+        run.finish(seconds=walls[-1] + 2.0)  # + set-up and the test episode
+    assert store.run(RunKey("synthetic_straight-day", "pg-ma", "fast", 0)).seconds() == 32.0
+    assert store.run(RunKey("synthetic_straight-day", "pg-ma", "fast", 1)).seconds() == 17.0 + 20.0
+    assert load_grid(store).facts()["wall_s"] == 32.0 + 37.0
+
+
 def test_sigkill_of_a_grid_with_workers_leaves_no_worker(tmp_path):
     results = tmp_path / "results"
     proc = subprocess.Popen(cli_command("bench", *SMALL, "--workers", "2", "--results", str(results), "--reports",
