@@ -87,8 +87,12 @@ def summary(runs: Sequence[RunProgress], workers: int) -> str:
         missing = sum(r.remaining is None for r in todo)
         left_total, unknown = left_total + left, unknown + missing
         started = sum(r.episodes > 0 for r in todo)
-        lines.append(f"  {env}: {len(mine) - len(todo)} of {len(mine)} finished, {started} under way; about "
-                     f"{left:,.0f} run-seconds left" + (f" (+ {missing} run(s) with no reference run)" if missing else ""))
+        head = f"  {env}: {len(mine) - len(todo)} of {len(mine)} finished, {started} under way; "
+        if missing == len(todo):
+            lines.append(head + "not estimated")
+        else:
+            lines.append(head + f"about {left:,.0f} run-seconds left"
+                         + (f" (+ {missing} run(s) with no reference run)" if missing else ""))
     todo = [r for r in runs if not r.finished]
     if todo and unknown == len(todo):
         lines.append(f"{unknown} unfinished run(s), not estimated: no reference run for them (--reference)")

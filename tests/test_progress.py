@@ -68,6 +68,8 @@ def test_the_command_prints_it_and_refuses_a_missing_store(grid, capsys):
     assert cli.main([*args, "--reference", str(root / "reference")]) == 0
     out = capsys.readouterr().out
     assert "1 of 2 runs finished" in out and "estimated left: about 14 run-seconds" in out
-    assert cli.main(args) == 0 and "estimated left" not in capsys.readouterr().out  # no reference, no estimate
+    assert cli.main(args) == 0  # no reference, no estimate
+    out = capsys.readouterr().out
+    assert "estimated left" not in out and "1 under way; not estimated" in out
     assert cli.main(["progress", "--profile", str(root / "grid.toml"), "--results", str(root / "nowhere")]) == 2
     assert "no result store at" in capsys.readouterr().err
