@@ -9,9 +9,9 @@ from __future__ import annotations
 import csv
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from collections.abc import Sequence
 from typing import Any
 
 from tqdm import tqdm

@@ -33,12 +33,6 @@ class RunProgress:
     remaining: float | None  # estimated run-seconds still to come (None: no reference run to estimate from)
 
 
-def steps_of(run: Run) -> tuple[int, int]:
-    """``(episodes, env steps)`` in the run's training log (final or partial)."""
-    rows = run.train_rows()
-    return len(rows), sum(int(r["length"]) for r in rows)
-
-
 def remaining_seconds(reference: Run, episodes: int, steps_done: int, window: int) -> float | None:
     """Run-seconds still to come for a run of ``episodes`` episodes that has played ``steps_done`` env steps,
     estimated from the same run in a reference store (None when the reference has not finished it)."""
@@ -59,10 +53,11 @@ def progress(specs: Sequence[RunSpec], store: ResultStore, reference: ResultStor
     out = []
     for spec in specs:
         run = store.run(spec.key)
-        episodes, steps = steps_of(run)
+        rows = run.train_rows()  # the final log of a finished run, else the partial one
+        episodes, steps = len(rows), sum(int(r["length"]) for r in rows)
         if run.finished:
-            rewards = run.train_rewards()
-            out.append(RunProgress(spec, True, episodes, steps, run.seconds(), float(np.mean(rewards[-window:])), 0.0))
+            last = float(np.mean([float(r["reward"]) for r in rows[-window:]]))
+            out.append(RunProgress(spec, True, episodes, steps, run.seconds(), last, 0.0))
             continue
         ref = reference.run(spec.key) if reference is not None else None
         left = remaining_seconds(ref, spec.episodes, steps, window) if ref is not None else None

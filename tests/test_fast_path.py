@@ -231,6 +231,8 @@ def test_sb3_extractor_gives_the_plain_torso_numbers_bit_for_bit(config):
 def test_sb3_dqn_trains_the_same_with_the_prepared_extractor(env, monkeypatch):
     """From the same seed, SB3's DQN past its first updates ends with the same parameters whether its extractor
     runs the torso's prepared path or the plain one (the path before it)."""
+    from helpers.sb3_plain import plain_extractor_forward
+
     from videodrive.agents import sb3
 
     def trained():
@@ -240,6 +242,6 @@ def test_sb3_dqn_trains_the_same_with_the_prepared_extractor(env, monkeypatch):
         return [p.detach().clone() for p in agent.model.policy.parameters()]
 
     new = trained()
-    monkeypatch.setattr(sb3.TorsoExtractor, "forward", lambda self, obs: self.torso(obs["map"], obs["scalars"]))
+    monkeypatch.setattr(sb3.TorsoExtractor, "forward", plain_extractor_forward)
     old = trained()
     assert all(torch.equal(a, b) for a, b in zip(new, old))

@@ -94,12 +94,9 @@ def replay(env: gym.Env, actions: list) -> int:
     return len(actions)
 
 
-@pytest.mark.parametrize("which, env_id", [("torcs", TORCS_OVAL_ID), ("meta", HIGHWAY_META_ID)])
-def test_adapter_vs_raw_highway_env_steps_per_second(benchmark, which, env_id):
-    """The adapter, the raw env and the simulation alone, one round each in turn, so load shifts hit all three."""
-    acts = adapter_actions(which)
-    envs = {"adapter": (gym.make(env_id).unwrapped, acts), "raw": (raw_env(which), raw_actions(which, acts)),
-            "simulation alone": (raw_env(which, free_observation=True), raw_actions(which, acts))}
+def fastest_rates(benchmark, envs: dict[str, tuple[gym.Env, list]]) -> dict[str, float]:
+    """Steps/s of each ``name → (env, actions)``, replayed one round each in turn (so load shifts hit all alike),
+    rated by its fastest round: the least disturbed."""
     times: dict[str, list[float]] = {name: [] for name in envs}
 
     def one_round() -> None:
@@ -109,7 +106,16 @@ def test_adapter_vs_raw_highway_env_steps_per_second(benchmark, which, env_id):
             times[name].append(time.perf_counter() - start)
 
     benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=1)
-    rates = {name: len(acts) / min(t) for name, t in times.items()}  # each one's fastest round: the least disturbed
+    return {name: len(envs[name][1]) / min(t) for name, t in times.items()}
+
+
+@pytest.mark.parametrize("which, env_id", [("torcs", TORCS_OVAL_ID), ("meta", HIGHWAY_META_ID)])
+def test_adapter_vs_raw_highway_env_steps_per_second(benchmark, which, env_id):
+    """The adapter, the raw env and the simulation alone, one round each in turn, so load shifts hit all three."""
+    acts = adapter_actions(which)
+    envs = {"adapter": (gym.make(env_id).unwrapped, acts), "raw": (raw_env(which), raw_actions(which, acts)),
+            "simulation alone": (raw_env(which, free_observation=True), raw_actions(which, acts))}
+    rates = fastest_rates(benchmark, envs)
     for name, rate in rates.items():
         benchmark.extra_info[f"{name} steps_per_s"] = rate
         print(f"\n{env_id} {name}: {rate:,.1f} steps/s ({1000 / rate:.2f} ms/step)", end="")
@@ -147,20 +153,11 @@ def test_pruned_lane_lookup_speeds_up_torcs_oval(benchmark):
     """TorcsOval-v0 with the pruned lookup against highway-env's, on the same actions, one round each in turn;
     both play the same trajectory to the last bit (the lookup returns the same lanes)."""
     acts = adapter_actions("torcs")
-    envs = {"pruned": gym.make(TORCS_OVAL_ID).unwrapped, "highway-env's lookup": UnprunedTorcsOval()}
-    assert isinstance(envs["pruned"].road.network, PrunedRoadNetwork)
-    times: dict[str, list[float]] = {name: [] for name in envs}
-
-    def one_round() -> None:
-        for name, env in envs.items():
-            start = time.perf_counter()
-            replay(env, acts)
-            times[name].append(time.perf_counter() - start)
-
-    benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=1)
-    assert type(envs["highway-env's lookup"].road.network) is RoadNetwork
-    assert np.array_equal(envs["pruned"].vehicle.position, envs["highway-env's lookup"].vehicle.position)
-    rates = {name: len(acts) / min(t) for name, t in times.items()}
+    pruned, unpruned = gym.make(TORCS_OVAL_ID).unwrapped, UnprunedTorcsOval()
+    assert isinstance(pruned.road.network, PrunedRoadNetwork)
+    rates = fastest_rates(benchmark, {"pruned": (pruned, acts), "highway-env's lookup": (unpruned, acts)})
+    assert type(unpruned.road.network) is RoadNetwork
+    assert np.array_equal(pruned.vehicle.position, unpruned.vehicle.position)
     ratio = rates["pruned"] / rates["highway-env's lookup"]
     benchmark.extra_info.update({f"{name} steps_per_s": r for name, r in rates.items()}, pruned_over_unpruned=ratio)
     print("\n" + ", ".join(f"TorcsOval-v0 {name}: {r:,.1f} steps/s" for name, r in rates.items()) + f"; {ratio:.2f}×")

@@ -35,6 +35,7 @@ import gymnasium as gym
 import pytest
 
 import videodrive.envs  # noqa: F401
+from helpers.sb3_plain import plain_extractor_forward
 from helpers.torch_threads import torch_threads
 from videodrive.agents import make_agent, sb3
 from videodrive.agents.network_config import NetworkConfig
@@ -82,15 +83,10 @@ def _options(name: str, path: dict) -> dict:
 def sb3_extractor_path(path: dict):
     """SB3's extractor on the reference path runs the plain ``Torso.forward``, as before issue 16; on the others
     its prepared path (the same numbers, tests/test_fast_path.py)."""
-    if path is not REFERENCE:
+    with pytest.MonkeyPatch.context() as patch:
+        if path is REFERENCE:
+            patch.setattr(sb3.TorsoExtractor, "forward", plain_extractor_forward)
         yield
-        return
-    prepared = sb3.TorsoExtractor.forward
-    sb3.TorsoExtractor.forward = lambda self, obs: self.torso(obs["map"], obs["scalars"])
-    try:
-        yield
-    finally:
-        sb3.TorsoExtractor.forward = prepared
 
 
 def steps_per_second(env, name: str, path: dict, profile: Path | None = None) -> float:
