@@ -122,13 +122,15 @@ def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(s
 
 
 @pytest.mark.parametrize("agent", ["pg-ma", "a2c-ma"])
-def test_this_code_trains_the_committed_runs_first_episodes(agent):
-    """The training side of "the store was made by this code": a committed TorcsOval run (no perception
-    involved), trained again from its recorded env config, agent and seed, logs the same first 10 episode rewards
+@pytest.mark.parametrize("env_name", ["TorcsOval-v0", "HighwayMeta-v0"])
+def test_this_code_trains_the_committed_runs_first_episodes(env_name, agent):
+    """The training side of "the store was made by this code": a committed run on an adapter (no perception
+    involved; TorcsOval's pruned lane lookup and HighwayMeta's cached neighbour search came after the store),
+    trained again from its recorded env config, agent and seed, logs the same first 10 episode rewards
     to the last bit (PG-MA's two batches of K = 5 with its first update between them, A2C-MA's update after each
     episode). 10, not 8: a budget that ends inside a PG batch plays that batch's last episodes fewer side by side,
     which samples other actions. On another machine floats may differ and runs drift apart (README)."""
-    run = ResultStore(REPO / "results" / "default").run(RunKey("TorcsOval-v0", agent, "fast", 0))
+    run = ResultStore(REPO / "results" / "default").run(RunKey(env_name, agent, "fast", 0))
     config = run.config()
     env = make_env(config["env_spec"], "train", **{k: v for k, v in config["env_config"].items() if k not in OWNED_KEYS})
     try:

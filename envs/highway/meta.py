@@ -20,6 +20,7 @@ from videodrive.envs.config_rules import non_negative, sequence_of
 from videodrive.envs.highway import HIGHWAY_META_ID
 from videodrive.envs.highway.adapter import LayoutAdapter
 from videodrive.envs.highway.config import COMMON_DEFAULTS
+from videodrive.envs.highway.neighbours import NeighbourCacheRoad
 
 #: Every key HighwayMeta-v0 sets; the other highway-env keys of ``highway-fast-v0`` pass through.
 DEFAULT_CONFIG: dict[str, Any] = {
@@ -63,3 +64,7 @@ class HighwayMetaEnv(LayoutAdapter, HighwayEnvFast):
     @property
     def speed_scale(self) -> float:
         return float(max(self.config["target_speeds"]) or 1.0)
+
+    def _create_road(self) -> None:
+        super()._create_road()
+        self.road = NeighbourCacheRoad.of(self.road)  # the same road, the same neighbours, each vehicle measured once

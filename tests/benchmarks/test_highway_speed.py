@@ -18,18 +18,20 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
-from highway_env.envs.racetrack_env import RacetrackEnvOval
-from highway_env.road.road import RoadNetwork
+from highway_env.road.road import Road, RoadNetwork
 
+from helpers.highway_reference import PlainRoadMeta, UnprunedTorcsOval
 import videodrive  # noqa: F401  (registers every env)
 from videodrive.agents import make_agent
 from videodrive.envs.highway import HIGHWAY_META_ID, TORCS_OVAL_ID
 from videodrive.envs.highway.torcs import DEFAULT_CONFIG as TORCS_CONFIG
 from videodrive.envs.highway.lane_lookup import PrunedRoadNetwork
-from videodrive.envs.highway.torcs import TorcsAction, TorcsOvalEnv
+from videodrive.envs.highway.neighbours import NeighbourCacheRoad
+from videodrive.envs.highway.torcs import TorcsAction
 
 ROUNDS = 5
 STEPS = {"torcs": 300, "meta": 60}
+PROFILE_META = {"duration": 20, "vehicles_count": 10}  # HighwayMeta-v0 as the default and paper-fast profiles run it
 
 
 def raw_env(which: str, free_observation: bool = False) -> gym.Env:
@@ -109,20 +111,29 @@ def fastest_rates(benchmark, envs: dict[str, tuple[gym.Env, list]]) -> dict[str,
     return {name: len(envs[name][1]) / min(t) for name, t in times.items()}
 
 
+REFERENCE_ROAD = {"torcs": UnprunedTorcsOval, "meta": PlainRoadMeta}
+
+
 @pytest.mark.parametrize("which, env_id", [("torcs", TORCS_OVAL_ID), ("meta", HIGHWAY_META_ID)])
 def test_adapter_vs_raw_highway_env_steps_per_second(benchmark, which, env_id):
-    """The adapter, the raw env and the simulation alone, one round each in turn, so load shifts hit all three."""
+    """The adapter, the raw env and the simulation alone, one round each in turn, so load shifts hit all three.
+
+    The adapter's road answers its lookups with less work than highway-env's (the pruned lane lookup, the
+    cached neighbour search), so the adapter on highway-env's own road is timed too: the layer the adapter adds
+    over the simulation is measured on it, like for like."""
     acts = adapter_actions(which)
-    envs = {"adapter": (gym.make(env_id).unwrapped, acts), "raw": (raw_env(which), raw_actions(which, acts)),
+    envs = {"adapter": (gym.make(env_id).unwrapped, acts), "adapter on highway-env's road": (REFERENCE_ROAD[which](), acts),
+            "raw": (raw_env(which), raw_actions(which, acts)),
             "simulation alone": (raw_env(which, free_observation=True), raw_actions(which, acts))}
     rates = fastest_rates(benchmark, envs)
     for name, rate in rates.items():
         benchmark.extra_info[f"{name} steps_per_s"] = rate
         print(f"\n{env_id} {name}: {rate:,.1f} steps/s ({1000 / rate:.2f} ms/step)", end="")
-    layer = 1000 / rates["adapter"] - 1000 / rates["simulation alone"]
+    layer = 1000 / rates["adapter on highway-env's road"] - 1000 / rates["simulation alone"]
     ratio = rates["adapter"] / rates["raw"]
     benchmark.extra_info.update(layer_ms_per_step=layer, adapter_over_raw=ratio)
-    print(f"\nadapter layer over the simulation alone: {layer:+.2f} ms/step; adapter / raw highway-env = {ratio:.2f}")
+    print(f"\nadapter layer over the simulation alone (both on highway-env's road): {layer:+.2f} ms/step; "
+          f"adapter / raw highway-env = {ratio:.2f}")
     assert ratio >= 0.9, f"{env_id} runs at {ratio:.2f}× the raw env's steps/s, target ≥ 0.9×"
 
 
@@ -142,13 +153,6 @@ def test_map_drawing_at_224(benchmark, env_id, config):
     assert ms <= 2.0, f"the map took {ms:.2f} ms at 224×224, target ≤ 2 ms"
 
 
-class UnprunedTorcsOval(TorcsOvalEnv):
-    """TorcsOval-v0 with highway-env's own closest-lane lookup (every lane measured), the benchmark's reference."""
-
-    def _make_road(self) -> None:
-        RacetrackEnvOval._make_road(self)
-
-
 def test_pruned_lane_lookup_speeds_up_torcs_oval(benchmark):
     """TorcsOval-v0 with the pruned lookup against highway-env's, on the same actions, one round each in turn;
     both play the same trajectory to the last bit (the lookup returns the same lanes)."""
@@ -161,3 +165,17 @@ def test_pruned_lane_lookup_speeds_up_torcs_oval(benchmark):
     ratio = rates["pruned"] / rates["highway-env's lookup"]
     benchmark.extra_info.update({f"{name} steps_per_s": r for name, r in rates.items()}, pruned_over_unpruned=ratio)
     print("\n" + ", ".join(f"TorcsOval-v0 {name}: {r:,.1f} steps/s" for name, r in rates.items()) + f"; {ratio:.2f}×")
+
+
+def test_neighbour_cache_speeds_up_highway_meta(benchmark):
+    """HighwayMeta-v0 as the profiles run it, on the cached road against highway-env's, on the same random
+    paired meta-actions, one round each in turn; both play the same trajectory to the last bit."""
+    rng = np.random.default_rng(0)
+    acts = [rng.integers(0, 3, 2) for _ in range(STEPS["meta"])]
+    cached, plain = gym.make(HIGHWAY_META_ID, **PROFILE_META).unwrapped, PlainRoadMeta(PROFILE_META)
+    rates = fastest_rates(benchmark, {"cached": (cached, acts), "highway-env's road": (plain, acts)})
+    assert isinstance(cached.road, NeighbourCacheRoad) and type(plain.road) is Road
+    assert [v.position.tobytes() for v in cached.road.vehicles] == [v.position.tobytes() for v in plain.road.vehicles]
+    ratio = rates["cached"] / rates["highway-env's road"]
+    benchmark.extra_info.update({f"{name} steps_per_s": r for name, r in rates.items()}, cached_over_plain=ratio)
+    print("\n" + ", ".join(f"HighwayMeta-v0 {name}: {r:,.1f} steps/s" for name, r in rates.items()) + f"; {ratio:.2f}×")
