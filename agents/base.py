@@ -209,8 +209,9 @@ class Agent(ABC):
         Totals count everything this agent has played, so a loaded checkpoint continues to the same total. With
         neither, trains :attr:`max_episodes`. ``callback(agent, record)`` runs after each episode and stops
         training by returning False. ``log_path`` appends one CSV row per episode; ``checkpoint_path`` is
-        rewritten at the end and after an episode that ended with an update, every ``checkpoint_every``
-        episodes (default: the class's :attr:`checkpoint_every`).
+        rewritten at the end and, every ``checkpoint_every`` episodes (default: the class's
+        :attr:`checkpoint_every`), after an episode whose round brought an update: an on-policy learner's at the
+        episode's end, an off-policy one's (DQN) while it played. Resuming from it gives the uninterrupted run.
         """
         from videodrive.agents.training_log import TrainingLog, training_budget
 
@@ -229,7 +230,8 @@ class Agent(ABC):
               checkpoint_path: str | os.PathLike[str] | None, checkpoint_every: int) -> None:
         """The training loop behind :meth:`learn`: rounds of :meth:`round_size` episodes played side by side
         through the one episode player (:meth:`act_batch` acts for them all), each episode then handed to the
-        hooks in order, logged, and checkpointed after an update every ``checkpoint_every`` episodes."""
+        hooks in order, logged, and checkpointed every ``checkpoint_every`` episodes when its round brought an
+        update (on-policy learners update at an episode's end, off-policy ones while it plays)."""
         from videodrive.agents.training_log import EpisodeRecord
 
         while not budget.spent(self.episodes_done, self.steps_done):
@@ -237,17 +239,17 @@ class Agent(ABC):
             for _ in range(n):
                 self.begin_episode()
             seeds = [episode_seed(self.seed, self.episodes_done + j) for j in range(n)]
+            updates_before = self.updates_done  # off-policy learners update while the round plays, on-policy ones after
             episodes = play_episodes(self.training_envs(n), self.act_batch, seeds,
                                      on_step=lambda i, step: self.on_step(step), record=self.records_episodes)
             for episode in episodes:
                 self.episodes_done += 1
                 self.steps_done += episode.steps
-                updates = self.updates_done
                 self.end_episode(episode)
                 record = EpisodeRecord(self.episodes_done, self.logged_reward(episode), episode.steps,
                                        episode.termination, log.elapsed(), self.steps_done, episode.frames)
                 log.add(record)
-                if checkpoint_path is not None and self.updates_done != updates and self.episodes_done % checkpoint_every == 0:
+                if checkpoint_path is not None and self.updates_done != updates_before and self.episodes_done % checkpoint_every == 0:
                     self.save(checkpoint_path)
                 if callback is not None and callback(self, record) is False:
                     self.flush()

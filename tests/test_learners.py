@@ -375,17 +375,26 @@ def test_a2c_critic_update_is_the_same_in_one_pass_or_in_minibatches(env):
     assert any(not torch.equal(a[k], params(agent)[k]) for k in a if k.startswith("critic."))
 
 
-def test_interrupted_training_resumes_from_its_last_checkpoint(env, tmp_path):
+@pytest.mark.parametrize("name, kw", [
+    ("pg-ma", {"episodes_per_update": 2}),  # updates at an episode's end (every second one)
+    ("dueling-dqn-sa", {"learning_starts": 20, "train_freq": 4, "batch_size": 16, "target_update": 2}),  # while it plays
+])
+def test_interrupted_training_resumes_from_its_last_checkpoint(env, tmp_path, name, kw):
+    """Killed in the middle of a run, a learner has a checkpoint of its last update point, and resumed from it
+    ends with the parameters of an uninterrupted run, bit for bit; an off-policy learner, which updates while an
+    episode plays rather than after it, is checkpointed too."""
     def crash(agent, record):
         if record.episode == 5:
             raise KeyboardInterrupt
 
-    straight = tiny("pg-ma", env, seed=3, episodes_per_update=2).learn(total_episodes=8)
+    straight = tiny(name, env, seed=3, **kw).learn(total_episodes=8)
     with pytest.raises(KeyboardInterrupt):
-        tiny("pg-ma", env, seed=3, episodes_per_update=2).learn(total_episodes=8, callback=crash, checkpoint_path=tmp_path / "ck.pt")
-    resumed = load_agent("pg-ma", tmp_path / "ck.pt", env)
-    assert resumed.episodes_done == 4  # the checkpoint after the update at episode 4
+        tiny(name, env, seed=3, **kw).learn(total_episodes=8, callback=crash, checkpoint_path=tmp_path / "ck.pt",
+                                            checkpoint_every=2)
+    resumed = load_agent(name, tmp_path / "ck.pt", env)
+    assert resumed.episodes_done == 4 and resumed.updates_done > 0  # the checkpoint after episode 4's update(s)
     resumed.learn(total_episodes=8)
+    assert resumed.updates_done == straight.updates_done
     a, b = params(straight), params(resumed)
     assert all(torch.equal(a[k], b[k]) for k in a)
 
