@@ -2,11 +2,18 @@
 
 For every run of a profile's plan it reads the store: a finished run counts with its wall time
 (:meth:`~videodrive.bench.store.Run.seconds`) and its last-``window`` mean; an unfinished one with the episodes
-and env steps its training log holds. What is left is estimated from a *reference* store that holds the same
-runs at a shorter budget (the paper-fast grid's reference is ``results/default``, 300 episodes of the same
-preset, env config and seeds): a run's env steps per second there, and its steps to come taken as the reference's
-steps plus, for the episodes past the reference's budget, the reference's last-``window`` mean episode length.
-That is an estimate, and it says so: learning changes episode lengths, and the machine's speed varies.
+and env steps its training log holds. What is left of an unfinished run is estimated, in this order of preference:
+
+1. from the *same store's finished seeds of the same env and agent* (the same budget, config and code): their
+   mean env steps at their mean steps per second, less the steps the run has played;
+2. else from a *reference* store that holds the same runs at a shorter budget (the paper-fast grid's reference is
+   ``results/default``, 300 episodes of the same preset, env config and seeds): the run's env steps per second
+   there, and its steps to come taken as the reference's steps plus, for the episodes past the reference's budget,
+   the reference's last-``window`` mean episode length.
+
+That is an estimate, and it says so: seeds learn differently, learning changes episode lengths, and the machine's
+speed varies. The reference errs most where the longer budget changes the episodes most (on TorcsOval the agents
+learn to lap the oval, and episodes run to the time limit).
 """
 
 from __future__ import annotations
@@ -30,7 +37,8 @@ class RunProgress:
     steps: int  # env steps of those episodes
     seconds: float  # wall time so far (finished: over all attempts)
     last_mean: float | None  # finished: the mean reward of its last ``window`` episodes
-    remaining: float | None  # estimated run-seconds still to come (None: no reference run to estimate from)
+    remaining: float | None  # estimated run-seconds still to come (None: nothing to estimate it from)
+    estimated_from: str | None = None  # unfinished: "seeds" (this store's finished seeds) or "reference"
 
 
 def remaining_seconds(reference: Run, episodes: int, steps_done: int, window: int) -> float | None:
@@ -48,20 +56,40 @@ def remaining_seconds(reference: Run, episodes: int, steps_done: int, window: in
     return max(0.0, expected - steps_done) / rate
 
 
+def remaining_from_seeds(finished: Sequence[tuple[int, float]], steps_done: int) -> float:
+    """Run-seconds still to come for a run that has played ``steps_done`` env steps, from finished runs of the
+    same env and agent (each ``(env steps, run-seconds)``): their mean steps at their mean steps per second."""
+    steps = float(np.mean([n for n, _ in finished]))
+    seconds = float(np.mean([t for _, t in finished]))
+    return max(0.0, steps - steps_done) * seconds / steps if steps > 0 else 0.0
+
+
 def progress(specs: Sequence[RunSpec], store: ResultStore, reference: ResultStore | None, window: int) -> list[RunProgress]:
-    """Each run of ``specs`` as ``store`` holds it, with its estimated remaining run-seconds from ``reference``."""
+    """Each run of ``specs`` as ``store`` holds it; an unfinished one with its estimated remaining run-seconds,
+    from the store's finished seeds of its env and agent, else from ``reference`` (see the module docstring)."""
+    runs = [(spec, store.run(spec.key)) for spec in specs]
+    logs = {spec.key: run.train_rows() for spec, run in runs}  # the final log of a finished run, else the partial one
+    finished: dict[tuple[str, str], list[tuple[int, float]]] = {}
+    for spec, run in runs:
+        if run.finished:
+            steps = sum(int(r["length"]) for r in logs[spec.key])
+            finished.setdefault((spec.key.env, spec.key.agent), []).append((steps, run.seconds()))
     out = []
-    for spec in specs:
-        run = store.run(spec.key)
-        rows = run.train_rows()  # the final log of a finished run, else the partial one
+    for spec, run in runs:
+        rows = logs[spec.key]
         episodes, steps = len(rows), sum(int(r["length"]) for r in rows)
         if run.finished:
             last = float(np.mean([float(r["reward"]) for r in rows[-window:]]))
             out.append(RunProgress(spec, True, episodes, steps, run.seconds(), last, 0.0))
             continue
+        seeds = finished.get((spec.key.env, spec.key.agent))
         ref = reference.run(spec.key) if reference is not None else None
-        left = remaining_seconds(ref, spec.episodes, steps, window) if ref is not None else None
-        out.append(RunProgress(spec, False, episodes, steps, run.seconds() if episodes else 0.0, None, left))
+        if seeds:
+            left, source = remaining_from_seeds(seeds, steps), "seeds"
+        else:
+            left = remaining_seconds(ref, spec.episodes, steps, window) if ref is not None else None
+            source = "reference" if left is not None else None
+        out.append(RunProgress(spec, False, episodes, steps, run.seconds() if episodes else 0.0, None, left, source))
     return out
 
 
@@ -87,14 +115,18 @@ def summary(runs: Sequence[RunProgress], workers: int) -> str:
             lines.append(head + "not estimated")
         else:
             lines.append(head + f"about {left:,.0f} run-seconds left"
-                         + (f" (+ {missing} run(s) with no reference run)" if missing else ""))
+                         + (f" (+ {missing} run(s) with nothing to estimate from)" if missing else ""))
     todo = [r for r in runs if not r.finished]
     if todo and unknown == len(todo):
-        lines.append(f"{unknown} unfinished run(s), not estimated: no reference run for them (--reference)")
+        lines.append(f"{unknown} unfinished run(s), not estimated: no finished seed of their env and agent here, "
+                     "and no reference run for them (--reference)")
     elif todo:
+        sources = [r.estimated_from for r in todo]
         lines.append(f"estimated left: about {left_total:,.0f} run-seconds, {left_total / workers / 3600:.1f} h on "
                      f"{workers} worker(s)" + (f", and {unknown} run(s) not estimated" if unknown else "")
-                     + " (an estimate from the reference store's steps/s and episode lengths)")
+                     + f" (an estimate: {sources.count('seeds')} run(s) from this store's finished seeds of the same "
+                     f"env and agent, {sources.count('reference')} from the reference store's steps/s and episode "
+                     "lengths)")
     lines.append("interim last-window means of the finished seeds (no table is drawn from an unfinished grid):")
     for env in envs:
         for agent in dict.fromkeys(r.spec.key.agent for r in runs if r.spec.key.env == env):

@@ -13,7 +13,7 @@ from videodrive.bench.progress import progress, remaining_seconds, summary
 from videodrive.bench.store import ResultStore
 
 PROFILE = """envs = ["synthetic:straight-day"]
-agents = ["pg-ma"]
+agents = ["pg-ma", "pg-sa"]
 seeds = 2
 episodes = 10
 window = 4
@@ -36,29 +36,41 @@ def add_log(store: ResultStore, key, lengths, rewards, seconds: float | None) ->
 
 @pytest.fixture
 def grid(tmp_path):
+    """pg-ma: seed 0 finished (200 steps in 30 s), seed 1 three episodes in; pg-sa: nothing yet. The reference
+    holds every run at 5 episodes of 20 steps, in 10 s."""
     (tmp_path / "grid.toml").write_text(PROFILE)
     profile = load_profile(tmp_path / "grid.toml")
     specs, _ = plan(profile)
     store, reference = ResultStore(tmp_path / "store"), ResultStore(tmp_path / "reference")
     for s in (store, reference):
         s.create()
-    for spec in specs:  # the reference: 5 episodes, the last 4 of 20 steps, 100 steps in 10 s
+    for spec in specs:
         add_log(reference, spec.key, [20, 20, 20, 20, 20], [1.0] * 5, seconds=10.0)
-    add_log(store, specs[0].key, [20] * 10, [0.0] * 6 + [1.0, 2.0, 3.0, 4.0], seconds=30.0)  # seed 0 finished
-    add_log(store, specs[1].key, [20, 20, 20], [0.0] * 3, seconds=None)  # seed 1: 3 episodes played
+    pg_ma = [s for s in specs if s.key.agent == "pg-ma"]
+    add_log(store, pg_ma[0].key, [20] * 10, [0.0] * 6 + [1.0, 2.0, 3.0, 4.0], seconds=30.0)
+    add_log(store, pg_ma[1].key, [20, 20, 20], [0.0] * 3, seconds=None)
     return tmp_path, specs, store, reference, profile
 
 
-def test_remaining_is_the_reference_rate_times_the_steps_to_come(grid):
+def by_key(runs):
+    return {(r.spec.key.agent, r.spec.key.seed): r for r in runs}
+
+
+def test_remaining_comes_from_the_finished_seeds_else_the_reference(grid):
     _, specs, store, reference, profile = grid
-    runs = progress(specs, store, reference, profile.window)
-    done, todo = runs
+    runs = by_key(progress(specs, store, reference, profile.window))
+    done, under_way = runs[("pg-ma", 0)], runs[("pg-ma", 1)]
     assert done.finished and done.seconds == 30.0 and done.last_mean == 2.5 and done.remaining == 0.0
-    # 10 episodes: the reference's 100 steps + 5 more of 20, less the 60 played = 140 steps at 10 steps/s
-    assert not todo.finished and todo.episodes == 3 and todo.steps == 60 and todo.remaining == pytest.approx(14.0)
+    # from its finished seed: 200 steps in 30 s, less the 60 played = 140 steps at 20/3 steps/s
+    assert under_way.episodes == 3 and under_way.steps == 60 and under_way.estimated_from == "seeds"
+    assert under_way.remaining == pytest.approx(21.0)
+    # pg-sa has no finished seed: the reference's 100 steps + 5 more episodes of 20, at 10 steps/s
+    for seed in (0, 1):
+        assert runs[("pg-sa", seed)].estimated_from == "reference" and runs[("pg-sa", seed)].remaining == pytest.approx(20.0)
     assert remaining_seconds(store.run(specs[1].key), 10, 0, 4) is None  # an unfinished reference estimates nothing
-    text = summary(runs, workers=2)
-    assert "1 of 2 runs finished, 30 run-seconds" in text and "about 14 run-seconds left" in text
+    text = summary(list(runs.values()), workers=2)
+    assert "1 of 4 runs finished, 30 run-seconds" in text and "about 61 run-seconds left" in text
+    assert "1 run(s) from this store's finished seeds of the same env and agent, 2 from the reference store's" in text
     assert "pg-ma: 2.5 to 2.5 (1 seeds)" in text
 
 
@@ -67,9 +79,18 @@ def test_the_command_prints_it_and_refuses_a_missing_store(grid, capsys):
     args = ["progress", "--profile", str(root / "grid.toml"), "--results", str(root / "store")]
     assert cli.main([*args, "--reference", str(root / "reference")]) == 0
     out = capsys.readouterr().out
-    assert "1 of 2 runs finished" in out and "estimated left: about 14 run-seconds" in out
-    assert cli.main(args) == 0  # no reference, no estimate
+    assert "1 of 4 runs finished" in out and "estimated left: about 61 run-seconds" in out
+    assert cli.main(args) == 0  # no reference: only pg-ma seed 1, from its finished seed
     out = capsys.readouterr().out
-    assert "estimated left" not in out and "1 under way; not estimated" in out
+    assert "estimated left: about 21 run-seconds" in out and "and 2 run(s) not estimated" in out
+    assert "(+ 2 run(s) with nothing to estimate from)" in out
     assert cli.main(["progress", "--profile", str(root / "grid.toml"), "--results", str(root / "nowhere")]) == 2
     assert "no result store at" in capsys.readouterr().err
+
+
+def test_nothing_to_estimate_from_says_so(tmp_path, capsys):
+    (tmp_path / "grid.toml").write_text(PROFILE)
+    ResultStore(tmp_path / "store").create()
+    assert cli.main(["progress", "--profile", str(tmp_path / "grid.toml"), "--results", str(tmp_path / "store")]) == 0
+    out = capsys.readouterr().out
+    assert "0 of 4 runs finished" in out and "4 unfinished run(s), not estimated" in out and "estimated left" not in out
