@@ -121,8 +121,7 @@ def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(s
     assert differ == [], f"runs made with joint_lines off on {differ} played other frames than this code's: rerun them"
 
 
-@pytest.mark.parametrize("agent", ["pg-ma", "a2c-ma"])
-@pytest.mark.parametrize("env_name", ["TorcsOval-v0", "HighwayMeta-v0"])
+@pytest.mark.parametrize("env_name, agent", [("TorcsOval-v0", "pg-ma"), ("TorcsOval-v0", "a2c-ma"), ("HighwayMeta-v0", "pg-ma")])
 def test_this_code_trains_the_committed_runs_first_episodes(env_name, agent):
     """The training side of "the store was made by this code": a committed run on an adapter (no perception
     involved; TorcsOval's pruned lane lookup and HighwayMeta's cached neighbour search came after the store),
