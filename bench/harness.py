@@ -29,8 +29,11 @@ import videodrive.envs  # noqa: F401  (registers the env ids)
 from videodrive.agents import AGENTS, check_agent_name, check_preset_name, config_keys
 from videodrive.bench.env_specs import parse_env_spec
 from videodrive.bench.executors import make_executor
+from videodrive.bench.machine_speed import SpeedReading, measure_machine_speed
 from videodrive.bench.profiles import Profile
+from videodrive.bench.provenance import git_revision
 from videodrive.bench.runner import RunSpec
+from videodrive.bench.slices import begin_slice, end_slice
 from videodrive.bench.store import NO_PRESET, ResultStore, RunKey
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs import collection as envs_collection
@@ -214,9 +217,14 @@ def run_grid(
     workers: int = 1,
     resume: bool = False,
     progress: bool = True,
+    speed_check_s: float = 0.0,
 ) -> GridResult:
     """Run ``specs`` into ``store``. With ``resume`` finished runs are skipped and unfinished ones continue from their
-    checkpoints; without it the store must hold none of these runs yet (say --resume, or use a new --results)."""
+    checkpoints; without it the store must hold none of these runs yet (say --resume, or use a new --results).
+
+    The slice is logged in the store (:mod:`videodrive.bench.slices`); with ``speed_check_s`` > 0 the machine's
+    speed is measured for that many seconds before the first run and after the last
+    (:func:`~videodrive.bench.machine_speed.measure_machine_speed`) and logged with it."""
     store.create()
     status = {s.key: store.run(s.key).status()["status"] for s in specs}
     done = [s for s in specs if status[s.key] == "finished"]
@@ -227,22 +235,42 @@ def run_grid(
                           "rerun with --resume to continue it, or give a new --results directory")
     runner = make_executor(executor, workers)
     prepare_envs(todo, progress)
+    profile = next((s.profile.get("name") for s in specs if s.profile.get("name")), None)
+    slice_index = begin_slice(store.root, profile=profile, executor=executor, workers=workers, runs=len(specs),
+                              todo=len(todo), revision=git_revision(), reading=_speed_reading(speed_check_s))
     t0 = time.time()
     failed: list[RunKey] = []
     episodes_total = sum(s.episodes for s in specs)
     episodes_done = sum(s.episodes for s in done)
     bar = tqdm(total=len(specs), initial=len(done), unit="run", desc="bench", disable=not progress, file=sys.stderr,
                dynamic_ncols=True)
-    with bar:
-        def status() -> None:
-            bar.set_postfix_str(f"running {runner.started()}, failed {len(failed)}, episodes {episodes_done}/{episodes_total}")
+    ran = 0
+    try:
+        with bar:
+            def status() -> None:
+                bar.set_postfix_str(f"running {runner.started()}, failed {len(failed)}, episodes {episodes_done}/{episodes_total}")
 
-        status()
-        for spec, result in runner.run(todo, str(store.root), resume):
-            if result == "failed":
-                failed.append(spec.key)
-            else:
-                episodes_done += spec.episodes
-            bar.update(1)
             status()
-    return GridResult(len(todo), len(done), failed, time.time() - t0)
+            for spec, result in runner.run(todo, str(store.root), resume):
+                ran += 1
+                if result == "failed":
+                    failed.append(spec.key)
+                else:
+                    episodes_done += spec.episodes
+                bar.update(1)
+                status()
+    except BaseException:  # Ctrl-C and the like: the slice ends here, with what it finished, and no reading
+        end_slice(store.root, slice_index, ran=ran, failed=len(failed), reading=None, interrupted=True)
+        raise
+    seconds = time.time() - t0
+    end_slice(store.root, slice_index, ran=ran, failed=len(failed), reading=_speed_reading(speed_check_s))
+    return GridResult(len(todo), len(done), failed, seconds)
+
+
+def _speed_reading(seconds: float) -> SpeedReading | None:
+    """A machine-speed reading of ``seconds`` (said on stderr), None for 0."""
+    if seconds <= 0:
+        return None
+    reading = measure_machine_speed(seconds)
+    print(f"machine speed: {reading}", file=sys.stderr, flush=True)
+    return reading

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from videodrive.agents import IntelligentAgent, display_name
+from videodrive.bench.slices import machine_speed_summary
 from videodrive.bench.store import ResultStore, slug
 from videodrive.bench.tables import (BASELINES, MISSING, Grid, RunData, claims, env_label, generalisation_envs,
                                      plot_learning_curves, table3_rows, video_frame_counts)
@@ -324,6 +325,8 @@ def run_facts(grid: Grid, store: ResultStore) -> list[tuple[str, str]]:
             ("runs", f"{f['runs']} ({f['finished']} finished, {f['failed']} failed)"),
             ("wall time", f"{f['wall_s'] / 3600:.2f} h summed over the runs"),
             ("code revision", ", ".join(f["revisions"]))]
+    if speeds := machine_speed_summary(grid.slices):
+        rows.insert(7, ("machine speed", speeds))
     rows += [(f"version of {name}", ", ".join(sorted(v))) for name, v in sorted(versions.items())]
     for env in grid.envs:
         perceptions = sorted({describe_perception(r.config.get("env_config", {}).get("perception"))

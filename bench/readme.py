@@ -8,7 +8,8 @@ author's and is left as it is::
     … written by the tool from a store of the default profile …
     <!-- /videodrive report: default -->
 
-A block holds the store's facts (profile, preset, seeds, episodes, runs, run time), its main table in compact form
+A block holds the store's facts (profile, preset, seeds, episodes, runs, run time and, where the store logged its
+slices, the machine's speed on their days), its main table in compact form
 (mean ± std, one decimal; the full tables with the IQM intervals are in the reports folder) and the verdict of each
 claim. The main table is Table 3 for a store whose collections hold a clip out (the ``generalise`` profile), else
 Table 1.
@@ -21,6 +22,7 @@ from pathlib import Path
 from videodrive.agents import display_name
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
+from videodrive.bench.slices import machine_speed_summary
 from videodrive.bench.store import write_atomically
 from videodrive.bench.tables import (MISSING, Grid, claims, generalisation_envs, per_seed_unseen_clip, table3_rows,
                                      video_frame_counts)
@@ -77,11 +79,12 @@ def results_block(grid: Grid, reports: str) -> str:
     """The block's text (without the markers): the store's facts, its main table compact, the claims' verdicts;
     links point into ``reports`` (the reports folder as the README sees it)."""
     f = grid.facts()
+    machine = f"; {speeds}" if (speeds := machine_speed_summary(grid.slices)) else ""
     episodes = sorted({int(r.config["episodes"]) for r in grid.runs if r.config.get("episodes") is not None})
     lines = [f"*Written by `videodrive report` from the result store: profile {', '.join(f['profiles'])}, preset "
              f"{', '.join(f['presets']) or '—'}, seeds {f['seeds']}, {'/'.join(map(str, episodes)) or '?'} training "
              f"episodes per run; {f['finished']} of {f['runs']} runs finished, {f['failed']} failed; "
-             f"{f['wall_s'] / 3600:.2f} h summed over the runs.*", ""]
+             f"{f['wall_s'] / 3600:.2f} h summed over the runs{machine}.*", ""]
     lines += table3_lines(grid, reports) if generalisation_envs(grid) else table1_lines(grid, reports)
     lines += ["", f"The claims on this store ([`{reports}/claims.md`]({reports}/claims.md) has each test and its "
               "p-values):", ""]

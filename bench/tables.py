@@ -33,6 +33,7 @@ import numpy as np
 from videodrive.agents import AGENTS, IntelligentAgent, RandomAgent, display_name, ma_sa_pairs, paper_learners
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label, parse_env_spec
+from videodrive.bench.slices import read_slices, slice_lines
 from videodrive.bench.store import NO_PRESET, ResultStore, Run, RunKey
 
 # Agent columns come in the registry's order under each class's ``display_name``; the paper's learners and their
@@ -82,6 +83,7 @@ class Grid:
     window: int
     envs: list[str] = field(default_factory=list)
     agents: list[str] = field(default_factory=list)
+    slices: list[dict[str, Any]] = field(default_factory=list)  # the store's slice log (videodrive.bench.slices)
 
     def __post_init__(self) -> None:
         order = [e for r in self.runs for e in r.config.get("profile", {}).get("envs", [])]
@@ -143,7 +145,7 @@ def load_grid(store: ResultStore, window: int | None = None, preset: str | None 
     if window is None:
         windows = {r.config.get("profile", {}).get("window") for r in runs} - {None}
         window = min(windows) if windows else 50
-    return Grid(runs, int(window))
+    return Grid(runs, int(window), slices=read_slices(store.root))
 
 
 # ------------------------------------------------------------------ formatting
@@ -573,6 +575,7 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
              f"Table 1 averages the last {f['window']} training episodes.", "",
              f"Run time: {f['wall_s'] / 3600:.2f} h summed over the runs (each run's own wall time, with the "
              f"attempts a --resume continued; with several workers the grid took less). Code revision(s): {', '.join(f['revisions'])}.", ""]
+    lines += slice_lines(grid.slices)
     lines += _provenance_lines(grid)
     for name, prof in sorted(profiles.items(), key=lambda kv: str(kv[0])):
         lines += [f"Profile *{name}*: envs {prof.get('envs')}, agents {prof.get('agents')}, {prof.get('episodes')} "

@@ -16,6 +16,10 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 # module, two backend registries). The code is importable only as videodrive.*: drop the root.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != REPO]
 
+# `videodrive bench` measures the machine's speed for 10 s at the start and the end of a slice; the tests' many
+# small grids (in this process and in the CLI subprocesses they start) take no readings unless a test asks for one.
+os.environ["VIDEODRIVE_SPEED_CHECK"] = "0"
+
 
 def require_shared() -> Path:
     """Path of ../shared/data; skip the test when it is absent (fail under VIDEODRIVE_REQUIRE_SHARED=1)."""

@@ -25,7 +25,8 @@ def test_help_lists_every_subcommand():
         assert name in out.stdout
 
 
-@pytest.mark.parametrize("name", ["synth", "render", "bench", "report", "cache", "perceive", "envs"])
+@pytest.mark.parametrize("name", ["synth", "render", "bench", "report", "cache", "perceive", "envs", "progress",
+                                  "machine-speed"])
 def test_each_subcommand_has_help(name, capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main([name, "--help"])

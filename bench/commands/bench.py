@@ -4,7 +4,7 @@
 
     videodrive bench [--profile smoke|default|paper|FILE.toml] [--envs ...] [--agents ...] [--seeds N]
                      [--episodes N] [--preset P] [--executor local|ray] [--workers N] [--resume]
-                     [--results DIR] [--reports DIR] [--data DIR] [--cache-dir DIR]
+                     [--results DIR] [--reports DIR] [--data DIR] [--cache-dir DIR] [--speed-check SECONDS]
     videodrive report [--results DIR] [--reports DIR] [--preset P] [--strict]
     videodrive report --compare STORE_A STORE_B [--output FILE] [--preset P]
 
@@ -51,6 +51,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the data folder with the real clips (default: $VIDEODRIVE_DATA, else ./data, else the current directory)")
     p.add_argument("--cache-dir", type=Path, default=None, help="perception cache directory (default: $VIDEODRIVE_CACHE_DIR or ~/.cache/videodrive)")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
+    p.add_argument("--speed-check", type=float, default=None, metavar="SECONDS",
+                   help="measure the machine's speed (highway-fast-v0 with random actions) for this long before the "
+                        "first run and after the last, and log it with the slice in the store (default: "
+                        "$VIDEODRIVE_SPEED_CHECK, else 10; 0: off)")
     p.set_defaults(func=run)
 
     r = sub.add_parser("report", help="regenerate the tables in reports/ from the result store (nothing is run)")
@@ -75,8 +79,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from videodrive.bench.harness import plan, run_grid
     from videodrive.bench.store import ResultStore
+    from videodrive.bench.machine_speed import speed_check_seconds
     from videodrive.envs.paths import find_data_dir_or_none
 
+    speed_check_s = speed_check_seconds(args.speed_check)
     profile = load_profile(args.profile).with_overrides(envs=args.envs, agents=args.agents, preset=args.preset,
                                                         seeds=args.seeds, episodes=args.episodes)
     data = find_data_dir_or_none(args.data)
@@ -88,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"profile {profile.name}: {len(specs)} runs ({len({s.key.env for s in specs})} envs × {len(profile.agents)} agents "
           f"× {profile.seeds} seeds, {profile.episodes} episodes each, preset {profile.preset}); data: {data or 'none'}",
           flush=True)
-    result = run_grid(specs, store, args.executor, args.workers, args.resume, progress=not args.no_progress)
+    result = run_grid(specs, store, args.executor, args.workers, args.resume, progress=not args.no_progress,
+                      speed_check_s=speed_check_s)
     print(f"ran {result.ran} run(s) in {result.seconds:.1f} s ({result.skipped} finished before); "
           f"{len(result.failed)} failed{': ' + ', '.join(map(str, result.failed)) if result.failed else ''}; "
           f"results in {args.results}", flush=True)
