@@ -13,7 +13,7 @@ and offers:
   (:mod:`videodrive.agents.checkpoint`); ``spaces()`` — what a checkpoint must match;
 * counters ``episodes_done``, ``steps_done``, ``updates_done``; ``training_records`` (the last ``learn``'s
   log); ``seed``, ``rng`` (numpy, what a stochastic baseline draws from); ``config`` (the frozen config
-  dataclass, ``None`` for a baseline) and ``preset``;
+  dataclass, ``None`` for a baseline) and ``preset``; ``device_name()`` (where it computes: ``cpu`` or a CUDA device);
 * class metadata, the one place each agent's names are written: ``name`` (the registry's and the CLI's),
   ``display_name`` (the tables'), ``learns``, ``paper_learner`` (one of the paper's five learners) and
   ``pair`` (the ``(MA, SA)`` names of the multi-/single-agent pair it belongs to).
@@ -148,6 +148,12 @@ class Agent(ABC):
     @abstractmethod
     def predict(self, obs: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
         """The action to take in ``obs``."""
+
+    def device_name(self) -> str:
+        """Where the agent computes: ``"cpu"``, or the CUDA device its networks run on, with its name
+        (``"cuda:0 (NVIDIA H100 80GB HBM3)"``). The result store records it: a GPU sums floats in another order,
+        so a run's numbers depend on it."""
+        return "cpu"
 
     # ------------------------------------------------- training-loop hooks
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:

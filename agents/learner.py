@@ -55,6 +55,15 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
+def device_description(device: torch.device) -> str:
+    """How the result store names where an agent computed: ``"cpu"``, or a CUDA device with its name
+    (``"cuda:0 (NVIDIA H100 80GB HBM3)"``)."""
+    if device.type != "cuda":
+        return device.type
+    index = device.index if device.index is not None else torch.cuda.current_device()
+    return f"cuda:{index} ({torch.cuda.get_device_name(index)})"
+
+
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam, fused: one step of the paper network's 14 M parameters costs ≈ 33 ms on one CPU thread, against ≈ 190 ms unfused."""
     return torch.optim.Adam(params, lr=lr, fused=True)
@@ -142,6 +151,9 @@ class Learner(NetworkAgent):
             module.to(self.device, memory_format=layout)
         self.optimizers = self.make_optimizers()
         self.generator = torch.Generator().manual_seed(self.seed)
+
+    def device_name(self) -> str:
+        return device_description(self.device)
 
     # ----------------------------------------------------------- algorithm hooks
     def build(self) -> None:

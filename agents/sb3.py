@@ -27,7 +27,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from videodrive.agents.base import Budget, Callback, NetworkAgent
-from videodrive.agents.learner import resolve_device
+from videodrive.agents.learner import device_description, resolve_device
 from videodrive.agents.network import NetworkConfig, Torso, map_shape, prepare_maps
 from videodrive.agents.training_log import EpisodeRecord, TrainingLog
 from videodrive.envs import layout
@@ -151,6 +151,9 @@ class SB3Agent(NetworkAgent):
             policy_kwargs={"features_extractor_class": TorsoExtractor, "features_extractor_kwargs": {"network": c.network}, "net_arch": []},
             **c.algo,
         )
+
+    def device_name(self) -> str:
+        return device_description(self.model.device)
 
     def predict(self, obs, deterministic: bool = False) -> np.ndarray:
         action, _ = self.model.predict(obs, deterministic=deterministic)

@@ -79,7 +79,8 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
         agent = make_agent(name, env.unwrapped, seed=spec.key.seed, preset=spec.preset, **spec.agent_options)
         run.write_config({
             "env_spec": spec.env_spec, "env_config": env_config(env, spec.env_config),
-            "agent_config": agent_config(agent), "episodes": spec.episodes, "profile": spec.profile,
+            "agent_config": agent_config(agent), "device": agent.device_name(), "episodes": spec.episodes,
+            "profile": spec.profile,
             "versions": package_versions(), "git": git_revision(), "perception_cache": cache_provenance(env),
         })
         if resume and run.checkpoint.is_file():

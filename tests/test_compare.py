@@ -149,3 +149,15 @@ def test_comparing_with_no_store_is_one_clear_error(tmp_path, capsys, missing):
     roots = {"a": str(a.root), "b": str(b.root), missing: str(tmp_path / "none")}
     assert cli.main(["report", "--compare", roots["a"], roots["b"]]) == 2
     assert f"no runs in the result store {tmp_path / 'none'}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("device, differs", [("cpu", False), ("cuda:0 (NVIDIA H100 80GB HBM3)", True)])
+def test_the_device_recorded_later_is_no_difference_on_the_cpu(tmp_path, device, differs):
+    """Runs recorded before ``device`` existed ran on the CPU: a record of ``cpu`` pairs with them, one made on a
+    GPU differs, named."""
+    a, b = stores(tmp_path)
+    for seed in SEEDS:
+        add_run(b, ENV, "pg-ma", seed, config={"agent_config": {"lr": 1e-3}, "device": device, "profile": PROFILE})
+    learner = [p.config_differences()[0] for p in compare_stores(a.root, b.root).pairs if p.a.key.agent == "pg-ma"]
+    assert len(learner) == 3
+    assert all(d == ({"device": ("(absent)", device)} if differs else {}) for d in learner)

@@ -103,22 +103,29 @@ def test_the_committed_store_was_made_by_this_code():
 
 
 @pytest.mark.shared
-def test_its_runs_made_with_joint_lines_off_played_the_caches_this_code_builds(shared_data, session_cache):
-    played: dict[str, set[tuple[str, str]]] = {}
-    for run in ResultStore(REPO / "results" / "default").runs():
-        config = run.config()
-        if version_differences(config) == [JOINT_LINES_OFF]:
-            cache = config["perception_cache"]
-            played.setdefault(run.key.env, set()).add((cache["tables_sha256"], cache["maps_sha256"]))
-    if not played:
+def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_played(shared_data, session_cache):
+    """The runs of results/default made with joint_lines off are this code's runs: on their clips the option changes
+    no byte of the perception cache (tables and maps), built here both ways.
+
+    Not compared with the hashes the runs recorded: the detector's float outputs depend on the CPU's instruction
+    set. On the machine of 2026-12-23 (AVX-512) solidWhiteRight's tables hash differs from the one recorded on the
+    earlier machines while its maps hash is the same (docs/bench.md, "What reproduces bitwise")."""
+    clips = sorted({run.key.env for run in ResultStore(REPO / "results" / "default").runs()
+                    if version_differences(run.config()) == [JOINT_LINES_OFF]})
+    if not clips:
         pytest.skip("no run of results/default was made with joint_lines off")
     perception = real_perception(shared_data, load_profile("default"))
+    assert perception["lanes"] == "hough", "the default profile's lanes are hough with its defaults (joint_lines on)"
     differ = []
-    for clip, hashes in sorted(played.items()):
-        cache = build_cache(shared_data / "videos" / f"{clip}.mp4", perception, w=224, cache_dir=session_cache)
-        if hashes != {(cache.meta["tables_sha256"], cache.meta["maps_sha256"])}:
+    for clip in clips:
+        video = shared_data / "videos" / f"{clip}.mp4"
+        on = build_cache(video, perception, w=224, cache_dir=session_cache)
+        off = build_cache(video, {**perception, "lanes": {"name": "hough", "joint_lines": False}}, w=224,
+                          cache_dir=session_cache)
+        if (on.meta["tables_sha256"], on.meta["maps_sha256"]) != (off.meta["tables_sha256"], off.meta["maps_sha256"]):
             differ.append(clip)
-    assert differ == [], f"runs made with joint_lines off on {differ} played other frames than this code's: rerun them"
+    assert clips == ["night", "solidWhiteRight"]
+    assert differ == [], f"joint_lines changes the caches of {differ}: their runs made with it off must be made again"
 
 
 @pytest.mark.parametrize("env_name, agent", [("TorcsOval-v0", "pg-ma"), ("TorcsOval-v0", "a2c-ma"), ("HighwayMeta-v0", "pg-ma")])

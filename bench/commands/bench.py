@@ -3,7 +3,7 @@
 ::
 
     videodrive bench [--profile smoke|default|paper|FILE.toml] [--envs ...] [--agents ...] [--seeds N]
-                     [--episodes N] [--preset P] [--executor local|ray] [--workers N] [--resume]
+                     [--episodes N] [--preset P] [--device cpu|cuda|auto] [--executor local|ray] [--workers N] [--resume]
                      [--results DIR] [--reports DIR] [--data DIR] [--cache-dir DIR] [--speed-check SECONDS]
     videodrive report [--results DIR] [--reports DIR] [--preset P] [--strict]
     videodrive report --compare STORE_A STORE_B [--output FILE] [--preset P]
@@ -42,6 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default=None, help=f"override the learners' preset, of {', '.join(PRESETS)}")
     p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (seeds 0..N-1)")
     p.add_argument("--episodes", type=int, default=None, help="override the training episodes per run")
+    p.add_argument("--device", default=None,
+                   help="where the learners' networks run: cpu, cuda (cuda:N) or auto (CUDA when torch sees it); sets "
+                        "the profile's agent_options device (default: the profile's, else cpu)")
     p.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes or Ray tasks (default: local)")
     p.add_argument("--workers", type=int, default=1, help="runs at a time (default: 1)")
     p.add_argument("--resume", action="store_true", help="skip finished runs, continue unfinished ones from their checkpoints")
@@ -85,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
     speed_check_s = speed_check_seconds(args.speed_check)
     profile = load_profile(args.profile).with_overrides(envs=args.envs, agents=args.agents, preset=args.preset,
                                                         seeds=args.seeds, episodes=args.episodes)
+    if args.device is not None:
+        profile = profile.with_overrides(agent_options={**profile.agent_options, "device": checked_device(args.device)})
     data = find_data_dir_or_none(args.data)
     specs, notes = plan(profile, data, args.cache_dir)  # every name is checked here, before any work
     for note in notes:
@@ -100,6 +105,23 @@ def run(args: argparse.Namespace) -> int:
           f"{len(result.failed)} failed{': ' + ', '.join(map(str, result.failed)) if result.failed else ''}; "
           f"results in {args.results}", flush=True)
     return write(args.results, args.reports, profile.preset)  # the report of this grid: its learners' preset
+
+
+def checked_device(name: str) -> str:
+    """``--device``'s value when torch can run on it here; a :class:`ConfigError` naming the choices otherwise."""
+    import torch
+
+    from videodrive.envs.errors import ConfigError
+
+    try:
+        device = torch.device(name) if name != "auto" else None
+    except RuntimeError:
+        raise ConfigError(f"--device {name!r} is no torch device; give cpu, cuda, cuda:N or auto") from None
+    if device is not None and device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"--device {name}: torch sees no CUDA device here; give cpu, or auto (CUDA where there is one)")
+    if device is not None and device.type not in ("cpu", "cuda"):
+        raise ConfigError(f"--device {name!r}: the learners run on cpu or cuda; give cpu, cuda, cuda:N or auto")
+    return name
 
 
 def report(args: argparse.Namespace) -> int:
