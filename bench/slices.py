@@ -36,11 +36,11 @@ def _write(root: Path, slices: Sequence[dict[str, Any]]) -> None:
 
 def begin_slice(root: str | Path, *, profile: str, executor: str, workers: int, runs: int, todo: int,
                 revision: str | None, reading: SpeedReading | None) -> int:
-    """Append the record of a slice that starts now (``runs`` in its grid, ``todo`` of them not finished yet);
-    returns its index for :func:`end_slice`."""
+    """Append the record of a slice that starts now, or with its machine-speed ``reading`` when it has one (``runs``
+    in its grid, ``todo`` of them not finished yet); returns its index for :func:`end_slice`."""
     root = Path(root)
     slices = read_slices(root)
-    slices.append({"started": utc_now(), "ended": None, "revision": revision, "profile": profile,
+    slices.append({"started": reading.at if reading is not None else utc_now(), "ended": None, "revision": revision, "profile": profile,
                    "executor": executor, "workers": workers, "runs": runs, "todo": todo,
                    "ran": None, "failed": None,
                    "speed_start": None if reading is None else reading.to_dict(), "speed_end": None})

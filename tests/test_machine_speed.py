@@ -59,7 +59,7 @@ def test_each_bench_logs_its_slice_with_the_machine_speed_at_its_start_and_end(t
     first, second = read_slices(store.root)
     assert first["profile"] == "smoke" and first["executor"] == "local" and first["workers"] == 1
     assert (first["runs"], first["todo"], first["ran"], first["failed"]) == (1, 1, 1, 0)
-    assert first["started"] <= first["ended"]
+    assert first["started"] == first["speed_start"]["at"] <= first["speed_end"]["at"] <= first["ended"]
     for which in ("speed_start", "speed_end"):
         assert first[which]["env"] == REFERENCE_ENV and first[which]["steps"] >= 1
         assert first[which]["seconds"] >= 0.2
