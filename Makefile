@@ -31,14 +31,16 @@ WORKERS ?= 2
 bench: install
 	$(BIN)/videodrive bench --profile default --workers $(WORKERS) --resume --results $(BENCH_RESULTS) --reports reports
 
-## report: regenerate reports/ and reports/generalise/ (and the README's blocks of them) from the committed result stores
+## report: regenerate reports/, reports/generalise/ and reports/paper-fast/ (and the README's blocks of them) from the
+## committed result stores
 ## without running anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
 	$(BIN)/videodrive report --results results/generalise --reports reports/generalise --readme README.md
+	$(BIN)/videodrive report --results results/paper-fast --reports reports/paper-fast --readme README.md
 
-## paper-fast: the paper's 1500 episodes on the fast preset (hours): resumes results/paper-fast, so run it in slices
-## (stop it at any point; commit the finished runs, and its reports/paper-fast/ only once the grid is complete)
+## paper-fast: the paper's 1500 episodes on the fast preset (22.5 h of CPU here): resumes results/paper-fast, so run it
+## in slices (stop it at any point; commit the finished runs, and its reports/paper-fast/ once the grid is complete)
 paper-fast: install
 	$(BIN)/videodrive bench --profile paper-fast --workers $(WORKERS) --resume --results results/paper-fast --reports reports/paper-fast
 

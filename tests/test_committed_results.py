@@ -1,6 +1,7 @@
-"""The committed store `results/default` is what issue 16 asks of the default run, and the README quotes it as it is:
-≥ 300 training episodes per learner run and ≥ 5 seeds; on every real clip PG-MA's and A2C-MA's last-50 IQM interval
-over seeds lies above random's mean; the README's Results block is the one `videodrive report --readme` writes."""
+"""The committed stores are what issue 16 asks of them, and the README quotes them as they are: `results/default`
+has ≥ 300 training episodes per learner run and `results/paper-fast` the paper's 1500, every run finished and ≥ 5
+seeds a cell; on every real clip of the default run PG-MA's and A2C-MA's last-50 IQM interval over seeds lies above
+random's mean; each store's README block is the one `videodrive report --readme` writes."""
 
 from __future__ import annotations
 
@@ -12,10 +13,14 @@ from videodrive.agents import paper_learners
 from videodrive.bench import stats
 from videodrive.bench.readme import markers, results_block
 from videodrive.bench.store import ResultStore
-from videodrive.bench.tables import load_grid
+from videodrive.bench.tables import load_grid, table1, table2, write_claims
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_CLIPS = ("solidWhiteRight", "desert", "night")
+
+
+#: The committed stores, with the training episodes each learner run must have, and the reports folder of each.
+STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast")}
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +28,22 @@ def grid():
     return load_grid(ResultStore(REPO / "results" / "default"))
 
 
-def test_every_learner_run_is_long_enough_and_every_cell_has_five_seeds(grid):
-    assert not grid.failed()
+@pytest.fixture(scope="module", params=sorted(STORES))
+def store(request):
+    return request.param, load_grid(ResultStore(REPO / "results" / request.param))
+
+
+def test_every_learner_run_is_long_enough_and_every_cell_has_five_seeds(store):
+    name, grid = store
+    episodes = STORES[name][0]
+    assert not grid.failed() and all(r.status == "finished" for r in grid.runs), name
+    assert len(grid.envs) == 5 and grid.envs[:3] == list(REAL_CLIPS), (name, grid.envs)
     for env in grid.envs:
         for agent in grid.agents:
             runs = grid.finished(env, agent)
-            assert len(runs) >= 5, f"{env} × {agent}: {len(runs)} seeds"
+            assert len(runs) >= 5, f"{name}: {env} × {agent}: {len(runs)} seeds"
             if agent in paper_learners():
-                assert all(len(r.rewards) >= 300 for r in runs), f"{env} × {agent}: a run under 300 episodes"
+                assert all(len(r.rewards) >= episodes for r in runs), f"{name}: {env} × {agent}: a run under {episodes} episodes"
 
 
 @pytest.mark.parametrize("clip", REAL_CLIPS)
@@ -42,7 +55,19 @@ def test_the_learner_ends_above_random_on_every_real_clip(grid, clip, learner):
     assert cell.mean > random_mean and cell.low > random_mean, (clip, learner, cell, random_mean)
 
 
-def test_the_readme_quotes_the_store_as_the_tool_writes_it(grid):
-    begin, end = markers("default")
+def test_the_readme_quotes_the_store_as_the_tool_writes_it(store):
+    name, grid = store
+    begin, end = markers(name)
     block = (REPO / "README.md").read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
-    assert block == results_block(grid, "reports"), "run `make report` to rewrite the README's Results block"
+    assert block == results_block(grid, STORES[name][1]), f"run `make report` to rewrite the README's {name} block"
+
+
+def test_the_committed_reports_are_what_the_store_gives(store, tmp_path):
+    """`videodrive report` regenerates the committed tables and claims from the store alone, byte for byte."""
+    name, grid = store
+    reports = REPO / STORES[name][1]
+    written = table1(grid, tmp_path) + table2(grid, tmp_path) + [write_claims(grid, tmp_path)]
+    for path in written:
+        committed = reports / path.name
+        assert committed.is_file(), f"{committed} is missing: run `make report`"
+        assert path.read_bytes() == committed.read_bytes(), f"{committed} is not what {name}'s store gives: run `make report`"

@@ -80,7 +80,7 @@ def test_a_missing_readme_is_one_clear_error(tmp_path, capsys):
 
 def test_the_repository_readme_has_its_blocks_and_make_report_writes_them():
     text = (REPO / "README.md").read_text()
-    for profile in ("default", "generalise"):
+    for profile in ("default", "generalise", "paper-fast"):
         begin, end = markers(profile)
         assert text.count(begin) == 1 and text.count(end) == 1
     assert "--readme README.md" in (REPO / "Makefile").read_text()
