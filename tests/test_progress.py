@@ -94,3 +94,18 @@ def test_nothing_to_estimate_from_says_so(tmp_path, capsys):
     assert cli.main(["progress", "--profile", str(tmp_path / "grid.toml"), "--results", str(tmp_path / "store")]) == 0
     out = capsys.readouterr().out
     assert "0 of 4 runs finished" in out and "4 unfinished run(s), not estimated" in out and "estimated left" not in out
+
+
+def test_a_grid_run_with_another_preset_is_read_with_it(tmp_path, capsys):
+    """`bench --preset lean` over a profile of another preset: progress finds its runs with the same --preset."""
+    (tmp_path / "grid.toml").write_text(PROFILE)
+    lean = load_profile(tmp_path / "grid.toml").with_overrides(preset="lean")
+    store = ResultStore(tmp_path / "store")
+    store.create()
+    for spec in plan(lean)[0]:
+        add_log(store, spec.key, [20] * 10, [1.0] * 10, seconds=5.0)
+    args = ["progress", "--profile", str(tmp_path / "grid.toml"), "--results", str(tmp_path / "store")]
+    assert cli.main(args) == 0
+    assert "0 of 4 runs finished" in capsys.readouterr().out  # the profile's preset (fast): none of these runs
+    assert cli.main([*args, "--preset", "lean"]) == 0
+    assert "4 of 4 runs finished, 20 run-seconds" in capsys.readouterr().out

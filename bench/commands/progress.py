@@ -3,7 +3,7 @@
 ::
 
     videodrive progress --profile paper-fast --results results/paper-fast [--reference results/default]
-                        [--workers 2] [--data DIR]
+                        [--preset P] [--workers 2] [--data DIR]
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", type=Path, default=None,
                    help="a store with the same runs at a shorter budget, to estimate the time left from (e.g. "
                         "results/default for paper-fast); without it nothing is estimated")
+    p.add_argument("--preset", default=None,
+                   help="the learners' preset the grid was run with, when it overrode the profile's (bench --preset)")
     p.add_argument("--workers", type=int, default=2, help="workers the estimate's hours are for (default: 2)")
     p.add_argument("--data", type=Path, default=None,
                    help="the data folder with the real clips (default: $VIDEODRIVE_DATA, else ./data, else the current directory)")
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: give the number of workers the estimate is for, ≥ 1")
-    profile = load_profile(args.profile)
+    profile = load_profile(args.profile).with_overrides(preset=args.preset)
     for root in (args.results, args.reference):
         if root is not None and not Path(root).is_dir():
             raise ConfigError(f"no result store at {root}; give the directory `videodrive bench --results` wrote")
