@@ -323,10 +323,9 @@ def run_facts(grid: Grid, store: ResultStore) -> list[tuple[str, str]]:
             ("preset", ", ".join(f["presets"]) or MISSING), ("seeds", ", ".join(map(str, f["seeds"]))),
             ("training episodes per run", ", ".join(episodes)), ("Table 1 window", f"last {f['window']} episodes"),
             ("runs", f"{f['runs']} ({f['finished']} finished, {f['failed']} failed)"),
+            *([("machine speed", speeds)] if (speeds := machine_speed_summary(grid.slices)) else []),
             ("wall time", f"{f['wall_s'] / 3600:.2f} h summed over the runs"),
             ("code revision", ", ".join(f["revisions"]))]
-    if speeds := machine_speed_summary(grid.slices):
-        rows.insert(7, ("machine speed", speeds))
     rows += [(f"version of {name}", ", ".join(sorted(v))) for name, v in sorted(versions.items())]
     for env in grid.envs:
         perceptions = sorted({describe_perception(r.config.get("env_config", {}).get("perception"))

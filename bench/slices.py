@@ -40,8 +40,8 @@ def begin_slice(root: str | Path, *, profile: str, executor: str, workers: int, 
     in its grid, ``todo`` of them not finished yet); returns its index for :func:`end_slice`."""
     root = Path(root)
     slices = read_slices(root)
-    slices.append({"started": reading.at if reading is not None else utc_now(), "ended": None, "revision": revision, "profile": profile,
-                   "executor": executor, "workers": workers, "runs": runs, "todo": todo,
+    slices.append({"started": reading.at if reading is not None else utc_now(), "ended": None, "revision": revision,
+                   "profile": profile, "executor": executor, "workers": workers, "runs": runs, "todo": todo,
                    "ran": None, "failed": None,
                    "speed_start": None if reading is None else reading.to_dict(), "speed_end": None})
     _write(root, slices)
