@@ -127,7 +127,10 @@ def summary(runs: Sequence[RunProgress], workers: int) -> str:
                      + f" (an estimate: {sources.count('seeds')} run(s) from this store's finished seeds of the same "
                      f"env and agent, {sources.count('reference')} from the reference store's steps/s and episode "
                      "lengths)")
-    lines.append("interim last-window means of the finished seeds (no table is drawn from an unfinished grid):")
+    if todo:
+        lines.append("interim last-window means of the finished seeds (no table is drawn from an unfinished grid):")
+    else:
+        lines.append("the grid is complete: `videodrive report` draws its tables; last-window means of its seeds:")
     for env in envs:
         for agent in dict.fromkeys(r.spec.key.agent for r in runs if r.spec.key.env == env):
             means = [r.last_mean for r in done if r.spec.key.env == env and r.spec.key.agent == agent]

@@ -71,7 +71,7 @@ def test_remaining_comes_from_the_finished_seeds_else_the_reference(grid):
     text = summary(list(runs.values()), workers=2)
     assert "1 of 4 runs finished, 30 run-seconds" in text and "about 61 run-seconds left" in text
     assert "1 run(s) from this store's finished seeds of the same env and agent, 2 from the reference store's" in text
-    assert "pg-ma: 2.5 to 2.5 (1 seeds)" in text
+    assert "pg-ma: 2.5 to 2.5 (1 seeds)" in text and "interim last-window means" in text
 
 
 def test_the_command_prints_it_and_refuses_a_missing_store(grid, capsys):
@@ -108,4 +108,7 @@ def test_a_grid_run_with_another_preset_is_read_with_it(tmp_path, capsys):
     assert cli.main(args) == 0
     assert "0 of 4 runs finished" in capsys.readouterr().out  # the profile's preset (fast): none of these runs
     assert cli.main([*args, "--preset", "lean"]) == 0
-    assert "4 of 4 runs finished, 20 run-seconds" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "4 of 4 runs finished, 20 run-seconds" in out
+    # a complete grid is not called interim: its tables are `videodrive report`'s to draw
+    assert "interim" not in out and "the grid is complete: `videodrive report` draws its tables" in out
