@@ -50,7 +50,9 @@
     [−3.86, 0.53], a2c-sa [−6.26, 0.97]); the 96² map there leaves the strided
     convs 24² → 10² → 3², coarser than the default's 56².
 
-  The committed stores are ``fast``'s, so the profiles keep ``fast``
+  The ``default`` profile runs ``lean`` since 2026-12-19: ``results/default`` was made
+  again with it, and ``results/default-fast`` keeps the ``fast`` grid it replaced.
+  ``paper-fast`` and ``generalise`` keep ``fast``, whose stores were made with it
   (docs/design.md "What a training step costs").
 * ``tuned``: ``paper`` with lr 1e-4 for the paper's learners (the SB3
   references keep their SB3 learning rates). Measured on
