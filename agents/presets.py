@@ -36,7 +36,7 @@
     (``fast`` on the new path: 2.38–2.44×, 1.27–1.28×, 2.99–3.15×);
   - where the default profile runs (the three real clips at w = 224, its env
     config, 300 episodes, seeds 0–4, the five learners; the store is
-    ``results/lean-check``): ``videodrive report --compare results/default
+    ``results/lean-check``): ``videodrive report --compare results/default-fast
     results/lean-check`` found 11 of the 15 Table 1 cells agreeing within the
     seeds' 95 % intervals. The four that differ are Dueling DQN's on every
     clip, higher with ``lean`` (IQM 16.55 / 16.03 / 15.38 against 15.02 /
@@ -50,7 +50,7 @@
     [−3.86, 0.53], a2c-sa [−6.26, 0.97]); the 96² map there leaves the strided
     convs 24² → 10² → 3², coarser than the default's 56².
 
-  The ``default`` profile runs ``lean`` since 2026-12-19: ``results/default`` was made
+  The ``default`` profile runs ``lean`` since 2026-12-23: ``results/default`` was made
   again with it, and ``results/default-fast`` keeps the ``fast`` grid it replaced.
   ``paper-fast`` and ``generalise`` keep ``fast``, whose stores were made with it
   (docs/design.md "What a training step costs").

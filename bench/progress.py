@@ -7,7 +7,7 @@ and env steps its training log holds. What is left of an unfinished run is estim
 1. from the *same store's finished seeds of the same env and agent* (the same budget, config and code): their
    mean env steps at their mean steps per second, less the steps the run has played;
 2. else from a *reference* store that holds the same runs at a shorter budget (the paper-fast grid's reference is
-   ``results/default``, 300 episodes of the same preset, env config and seeds): the run's env steps per second
+   ``results/default-fast``, 300 episodes of the same preset, env config and seeds): the run's env steps per second
    there, and its steps to come taken as the reference's steps plus, for the episodes past the reference's budget,
    the reference's last-``window`` mean episode length.
 

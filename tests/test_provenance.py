@@ -90,30 +90,37 @@ def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
     assert claims[0] == claims[1]
 
 
-#: The one difference the committed store may show. joint_lines was switched on after its solidWhiteRight and night
-#: runs were made; on those clips it changes no byte of the cache, which the shared test below checks, and desert's
-#: runs, whose cache it changes, were made again.
+#: The one difference the committed stores may show. joint_lines was switched on after the solidWhiteRight and night
+#: runs of results/default-fast (the `fast` default grid) were made; on those clips it changes no byte of the cache,
+#: which the shared test below checks, and desert's runs, whose cache it changes, were made again.
 JOINT_LINES_OFF = "made with perception lanes `hough` option joint_lines = False, this code's is True"
 
+#: The stores behind committed reports, and the differences each may show: results/default (the `lean` default grid,
+#: made after joint_lines was switched on) none, results/default-fast and results/paper-fast the one above.
+COMMITTED_STORES = {"default": [[]], "default-fast": [[], [JOINT_LINES_OFF]], "paper-fast": [[], [JOINT_LINES_OFF]]}
 
-def test_the_committed_store_was_made_by_this_code():
-    store = ResultStore(REPO / "results" / "default")
-    for run in store.runs():
-        assert version_differences(run.config()) in ([], [JOINT_LINES_OFF]), run.key
+
+@pytest.mark.parametrize("name", sorted(COMMITTED_STORES))
+def test_the_committed_store_was_made_by_this_code(name):
+    store = ResultStore(REPO / "results" / name)
+    runs = list(store.runs())
+    assert runs, f"results/{name} holds no runs"
+    for run in runs:
+        assert version_differences(run.config()) in COMMITTED_STORES[name], run.key
 
 
 @pytest.mark.shared
 def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_played(shared_data, session_cache):
-    """The runs of results/default made with joint_lines off are this code's runs: on their clips the option changes
+    """The runs of results/default-fast made with joint_lines off are this code's runs: on their clips the option changes
     no byte of the perception cache (tables and maps), built here both ways.
 
     Not compared with the hashes the runs recorded: the detector's float outputs depend on the CPU's instruction
     set. On the machine of 2026-12-23 (AVX-512) solidWhiteRight's tables hash differs from the one recorded on the
     earlier machines while its maps hash is the same (docs/bench.md, "What reproduces bitwise")."""
-    clips = sorted({run.key.env for run in ResultStore(REPO / "results" / "default").runs()
+    clips = sorted({run.key.env for run in ResultStore(REPO / "results" / "default-fast").runs()
                     if version_differences(run.config()) == [JOINT_LINES_OFF]})
     if not clips:
-        pytest.skip("no run of results/default was made with joint_lines off")
+        pytest.skip("no run of results/default-fast was made with joint_lines off")
     perception = real_perception(shared_data, load_profile("default"))
     assert perception["lanes"] == "hough", "the default profile's lanes are hough with its defaults (joint_lines on)"
     differ = []
@@ -128,19 +135,22 @@ def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_pla
     assert differ == [], f"joint_lines changes the caches of {differ}: their runs made with it off must be made again"
 
 
+@pytest.mark.parametrize("store_name, preset", [("default", "lean"), ("default-fast", "fast")])
 @pytest.mark.parametrize("env_name, agent", [("TorcsOval-v0", "pg-ma"), ("TorcsOval-v0", "a2c-ma"), ("HighwayMeta-v0", "pg-ma")])
-def test_this_code_trains_the_committed_runs_first_episodes(env_name, agent):
+def test_this_code_trains_the_committed_runs_first_episodes(store_name, preset, env_name, agent):
     """The training side of "the store was made by this code": a committed run on an adapter (no perception
     involved; TorcsOval's pruned lane lookup and HighwayMeta's cached neighbour search came after the store),
     trained again from its recorded env config, agent and seed, logs the same first 10 episode rewards
     to the last bit (PG-MA's two batches of K = 5 with its first update between them, A2C-MA's update after each
     episode). 10, not 8: a budget that ends inside a PG batch plays that batch's last episodes fewer side by side,
-    which samples other actions. On another machine floats may differ and runs drift apart (README)."""
-    run = ResultStore(REPO / "results" / "default").run(RunKey(env_name, agent, "fast", 0))
+    which samples other actions. On another machine floats may differ and runs drift apart (README). Both default
+    grids: the `lean` one behind reports/ and the `fast` one it replaced."""
+    assert load_profile("default").preset == "lean", "the default profile's preset is the committed default store's"
+    run = ResultStore(REPO / "results" / store_name).run(RunKey(env_name, agent, preset, 0))
     config = run.config()
     env = make_env(config["env_spec"], "train", **{k: v for k, v in config["env_config"].items() if k not in OWNED_KEYS})
     try:
-        trained = make_agent(agent, env.unwrapped, seed=0, preset="fast").learn(total_episodes=10)
+        trained = make_agent(agent, env.unwrapped, seed=0, preset=preset).learn(total_episodes=10)
     finally:
         env.close()
     committed = [float(row["reward"]) for row in run.train_rows()[:10]]

@@ -2,7 +2,7 @@
 
 ::
 
-    videodrive progress --profile paper-fast --results results/paper-fast [--reference results/default]
+    videodrive progress --profile paper-fast --results results/paper-fast [--reference results/default-fast]
                         [--preset P] [--workers 2] [--data DIR]
 """
 
@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--results", type=Path, required=True, help="the grid's result store")
     p.add_argument("--reference", type=Path, default=None,
                    help="a store with the same runs at a shorter budget, to estimate the time left from (e.g. "
-                        "results/default for paper-fast); without it nothing is estimated")
+                        "results/default-fast for paper-fast); without it nothing is estimated")
     p.add_argument("--preset", default=None,
                    help="the learners' preset the grid was run with, when it overrode the profile's (bench --preset)")
     p.add_argument("--workers", type=int, default=2, help="workers the estimate's hours are for (default: 2)")
