@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import functools
 from dataclasses import replace
 
 import gymnasium as gym
@@ -169,10 +170,16 @@ def test_map_too_small_is_a_clear_error():
 STRIDED = NetworkConfig(conv_channels=(8, 16), pool_input=4, fc=(64,), out_features=32, conv_stride=2, max_pool=False)
 
 
+@functools.cache
+def conv_stack(config: NetworkConfig) -> torch.nn.Module:
+    """The torso's layers for ``config``, built once (the paper network's FC at 512² alone is 10⁸ weights)."""
+    return Torso((2, 512, 512), config).cnn
+
+
 def conv_features(config: NetworkConfig, size: int) -> int:
     """How many features the torso's conv stack (pools, convs, ReLUs, flatten) really gives a size² map; 0 where
     torch refuses a map that small."""
-    layers = Torso((2, 512, 512), config).cnn
+    layers = conv_stack(config)
     x = torch.zeros(1, 2, size, size)
     try:
         for layer in layers:

@@ -4,10 +4,12 @@ cache schema and package versions against the code's (provenance.version_differe
 from __future__ import annotations
 
 import copy
+import itertools
 import subprocess
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from helpers.sealed_store import add_run, make_store
 
@@ -19,7 +21,7 @@ from videodrive.bench.store import ResultStore, RunKey
 from videodrive.bench.tables import header, load_grid, write_claims, write_summary
 from videodrive.envs.cache import SCHEMA_VERSION
 from videodrive.envs.highway.config import OWNED_KEYS
-from videodrive.envs.perception import MODEL_FREE_PERCEPTION, build_cache, canonical_perception
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, canonical_perception, perceive_frames
 from videodrive.envs.perception.base import LANE_BACKENDS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -109,30 +111,42 @@ def test_the_committed_store_was_made_by_this_code(name):
         assert version_differences(run.config()) in COMMITTED_STORES[name], run.key
 
 
+def first_lane_difference(video: Path, perception: dict[str, Any], other: dict[str, Any]) -> int | None:
+    """The first frame whose lanes, as the cache gets them (found, then tracked in frame order), differ to the bit
+    between two perception configs; None when no frame's do. Played without the detector and the depth model:
+    lanes are found from the (cropped) frame alone, so those backends do not change them."""
+    def lanes(config: dict[str, Any]):
+        return (frame.lanes for frame in perceive_frames(video, {**config, "objects": "none", "depth": "none"}, w=224))
+    for i, (a, b) in enumerate(itertools.zip_longest(lanes(perception), lanes(other))):
+        if a is None or b is None or len(a) != len(b) or not all(np.array_equal(p, q) for p, q in zip(a, b)):
+            return i
+    return None
+
+
 @pytest.mark.shared
-def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_played(shared_data, session_cache):
-    """The runs of results/default-fast made with joint_lines off are this code's runs: on their clips the option changes
-    no byte of the perception cache (tables and maps), built here both ways.
+def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_played(shared_data):
+    """The runs of results/default-fast made with joint_lines off are this code's runs: on their clips the option
+    changes no lane of any frame, so no byte of the perception cache. A cache is a function of the frames'
+    detections, lanes and depth; only the lanes read the option, detections and the depth estimate do not read the
+    lanes, and everything after them (tracking, inverse depth, the maps) is the same function of the same inputs. So
+    the lanes, found and tracked both ways, are compared frame by frame, to the bit, without the detector (which is
+    what made building the four caches take a minute). Desert, whose cache the option changes (its runs were made
+    again), is the check that this comparison can fail.
 
     Not compared with the hashes the runs recorded: the detector's float outputs depend on the CPU's instruction
     set. On the machine of 2026-12-23 (AVX-512) solidWhiteRight's tables hash differs from the one recorded on the
     earlier machines while its maps hash is the same (docs/bench.md, "What reproduces bitwise")."""
     clips = sorted({run.key.env for run in ResultStore(REPO / "results" / "default-fast").runs()
                     if version_differences(run.config()) == [JOINT_LINES_OFF]})
-    if not clips:
-        pytest.skip("no run of results/default-fast was made with joint_lines off")
+    assert clips == ["night", "solidWhiteRight"]
     perception = real_perception(shared_data, load_profile("default"))
     assert perception["lanes"] == "hough", "the default profile's lanes are hough with its defaults (joint_lines on)"
-    differ = []
-    for clip in clips:
-        video = shared_data / "videos" / f"{clip}.mp4"
-        on = build_cache(video, perception, w=224, cache_dir=session_cache)
-        off = build_cache(video, {**perception, "lanes": {"name": "hough", "joint_lines": False}}, w=224,
-                          cache_dir=session_cache)
-        if (on.meta["tables_sha256"], on.meta["maps_sha256"]) != (off.meta["tables_sha256"], off.meta["maps_sha256"]):
-            differ.append(clip)
-    assert clips == ["night", "solidWhiteRight"]
-    assert differ == [], f"joint_lines changes the caches of {differ}: their runs made with it off must be made again"
+    off = {**perception, "lanes": {"name": "hough", "joint_lines": False}}
+    first = {clip: first_lane_difference(shared_data / "videos" / f"{clip}.mp4", perception, off)
+             for clip in [*clips, "desert"]}
+    assert first["desert"] is not None, "the option no longer changes desert's lanes: this comparison cannot fail"
+    differ = {clip: frame for clip, frame in first.items() if clip != "desert" and frame is not None}
+    assert differ == {}, f"joint_lines changes the lanes of {differ} (first frame): their runs made with it off must be made again"
 
 
 @pytest.mark.parametrize("store_name, preset", [("default", "lean"), ("default-fast", "fast")])
