@@ -5,6 +5,7 @@ random's mean; each store's README block is the one `videodrive report --readme`
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
@@ -12,8 +13,9 @@ import pytest
 from videodrive.agents import paper_learners
 from videodrive.bench import stats
 from videodrive.bench.readme import markers, results_block
-from videodrive.bench.store import ResultStore
-from videodrive.bench.tables import load_grid, table1, table2, write_claims
+from videodrive.bench.profiles import load_profile
+from videodrive.bench.store import NO_PRESET, ResultStore
+from videodrive.bench.tables import Grid, load_grid, table1, table2, write_claims
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_CLIPS = ("solidWhiteRight", "desert", "night")
@@ -23,14 +25,27 @@ REAL_CLIPS = ("solidWhiteRight", "desert", "night")
 STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast")}
 
 
+@functools.cache
+def committed_grid(name: str) -> Grid:
+    """results/NAME read once for the whole module (the default store is both fixtures' and 250 runs long)."""
+    return load_grid(ResultStore(REPO / "results" / name))
+
+
 @pytest.fixture(scope="module")
 def grid():
-    return load_grid(ResultStore(REPO / "results" / "default"))
+    return committed_grid("default")
 
 
 @pytest.fixture(scope="module", params=sorted(STORES))
 def store(request):
-    return request.param, load_grid(ResultStore(REPO / "results" / request.param))
+    return request.param, committed_grid(request.param)
+
+
+def test_the_default_store_is_what_make_bench_makes():
+    """Every learner run of results/default is on the default profile's preset: the store `make bench` remakes."""
+    profile = load_profile("default")
+    runs = committed_grid("default").runs
+    assert {r.key.preset for r in runs} - {NO_PRESET} == {profile.preset}
 
 
 def test_every_learner_run_is_long_enough_and_every_cell_has_five_seeds(store):

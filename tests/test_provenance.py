@@ -97,7 +97,7 @@ def test_the_note_is_in_bench_md_and_not_in_the_tables(tmp_path):
 #: which the shared test below checks, and desert's runs, whose cache it changes, were made again.
 JOINT_LINES_OFF = "made with perception lanes `hough` option joint_lines = False, this code's is True"
 
-#: The stores behind committed reports, and the differences each may show: results/default (the `lean` default grid,
+#: The committed stores, and the differences each may show: results/default (the `lean` default grid,
 #: made after joint_lines was switched on) none, results/default-fast and results/paper-fast the one above.
 COMMITTED_STORES = {"default": [[]], "default-fast": [[], [JOINT_LINES_OFF]], "paper-fast": [[], [JOINT_LINES_OFF]]}
 
@@ -158,8 +158,8 @@ def test_this_code_trains_the_committed_runs_first_episodes(store_name, preset, 
     to the last bit (PG-MA's two batches of K = 5 with its first update between them, A2C-MA's update after each
     episode). 10, not 8: a budget that ends inside a PG batch plays that batch's last episodes fewer side by side,
     which samples other actions. On another machine floats may differ and runs drift apart (README). Both default
-    grids: the `lean` one behind reports/ and the `fast` one it replaced."""
-    assert load_profile("default").preset == "lean", "the default profile's preset is the committed default store's"
+    grids: the `lean` one behind reports/ (test_committed_results checks it is the default profile's preset) and the
+    `fast` one it replaced."""
     run = ResultStore(REPO / "results" / store_name).run(RunKey(env_name, agent, preset, 0))
     config = run.config()
     env = make_env(config["env_spec"], "train", **{k: v for k, v in config["env_config"].items() if k not in OWNED_KEYS})
