@@ -24,31 +24,61 @@ from stable_baselines3 import A2C, DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from videodrive.agents.base import Budget, Callback, NetworkAgent
 from videodrive.agents.learner import device_description, resolve_device
-from videodrive.agents.network import NetworkConfig, Torso, map_shape, prepare_maps
+from videodrive.agents.network import NetworkConfig, Torso, prepare_maps
+from videodrive.agents.network import map_shape as map_shape_of
 from videodrive.agents.training_log import EpisodeRecord, TrainingLog
 from videodrive.envs import layout
 from videodrive.envs.wrappers import FlattenAction
 
 
+class PreparedMap(gym.ObservationWrapper):
+    """The env's observations with the map as the torso's conv stack consumes it: float32, scaled to [0, 1] and
+    average-pooled by ``pool`` (:func:`~videodrive.agents.network.prepare_maps`), once per observation.
+
+    What SB3 would otherwise do to every map it acts on and again to every map of every update batch (scale the
+    uint8 image box, then the extractor pools it): on a real clip with the ``lean`` network that was about 60 % of
+    an SB3 DQN run (cProfile, 2026-12-23). Its buffers then hold the pooled map, a quarter of the uint8 map's
+    bytes at ``pool`` 4. The numbers are SB3's own scaling followed by the pooling, bit for bit
+    (tests/test_fast_path.py).
+    """
+
+    def __init__(self, env: gym.Env, pool: int):
+        super().__init__(env)
+        self.pool = pool
+        c, h, w = env.observation_space["map"].shape
+        self.observation_space = spaces.Dict({
+            "map": spaces.Box(0.0, 1.0, (c, h // pool, w // pool), np.float32),
+            "scalars": env.observation_space["scalars"],
+        })
+
+    def observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        maps = torch.from_numpy(np.ascontiguousarray(observation["map"]))[None]
+        return {"map": prepare_maps(maps, self.pool)[0].numpy(), "scalars": observation["scalars"]}
+
+
 class TorsoExtractor(BaseFeaturesExtractor):
     """The paper's torso (:class:`~videodrive.agents.network.Torso`) as an SB3 features extractor.
 
-    SB3 hands the map already scaled to [0, 1] (it normalises uint8 image boxes). The torso runs its
-    ``forward_prepared`` on it, the same numbers as its plain ``forward``, bit for bit, for less (the learners'
-    path; docs/design.md "What a training step costs").
+    SB3 hands the map already scaled to [0, 1] (it normalises uint8 image boxes), or prepared by
+    :class:`PreparedMap` (``maps_prepared``; then ``map_shape`` is the env's map before preparation, which sizes
+    the torso). The torso runs its ``forward_prepared`` on it, the same numbers as its plain ``forward``, bit for
+    bit, for less (the learners' path; docs/design.md "What a training step costs").
     """
 
-    def __init__(self, observation_space: spaces.Dict, network: NetworkConfig = NetworkConfig()):
-        torso = Torso(map_shape(observation_space, network), network)
+    def __init__(self, observation_space: spaces.Dict, network: NetworkConfig = NetworkConfig(),
+                 map_shape: tuple[int, int, int] | None = None, maps_prepared: bool = False):
+        torso = Torso(tuple(map_shape) if map_shape is not None else map_shape_of(observation_space, network), network)
         super().__init__(observation_space, torso.out_features)
         self.torso = torso
+        self.maps_prepared = maps_prepared
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        maps = prepare_maps(observations["map"], self.torso.config.pool_input)
+        maps = observations["map"] if self.maps_prepared else prepare_maps(observations["map"], self.torso.config.pool_input)
         return self.torso.forward_prepared(maps, observations["scalars"])
 
 
@@ -135,27 +165,43 @@ class _EpisodeCallback(BaseCallback):
 
 class SB3Agent(NetworkAgent):
     """An SB3 algorithm with the paper's torso behind the agent contract: SB3's own training loop and model
-    zip; the rest (counters, checkpoint envelope, spaces) is :class:`~videodrive.agents.base.Agent`'s."""
+    zip; the rest (counters, checkpoint envelope, spaces) is :class:`~videodrive.agents.base.Agent`'s.
+
+    SB3 sees the env through :class:`PreparedMap` when the network pools its input (``pool_input > 1``), so
+    its buffers hold the pooled map and neither acting nor an update converts and pools the full map again.
+    """
 
     Config: ClassVar[type[SB3Config]] = SB3Config
     algorithm: ClassVar[type[BaseAlgorithm]]
     flat: ClassVar[bool] = False  # acts on the flattened joint action (DQN)
+    #: Whether SB3 gets the maps prepared by :class:`PreparedMap` (False: the full uint8 map, the path before
+    #: 2026-12-23, which tests and benchmarks compare with; the same numbers).
+    maps_prepared_in_env: ClassVar[bool] = True
 
     def __init__(self, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any):
         super().__init__(env, seed, preset, **overrides)
-        self.train_env = Monitor(FlattenAction(env) if self.flat else env)
         c = self.config
+        self._see_env(env, prepared=self.maps_prepared_in_env and c.network.pool_input > 1)
+        extractor = {"network": c.network, "map_shape": self.map_shape, "maps_prepared": self.map_preparation is not None}
         self.model = self.algorithm(
             "MultiInputPolicy", self.train_env, learning_rate=c.lr, gamma=c.gamma, seed=self.seed,
             device=resolve_device(c.device),
-            policy_kwargs={"features_extractor_class": TorsoExtractor, "features_extractor_kwargs": {"network": c.network}, "net_arch": []},
+            policy_kwargs={"features_extractor_class": TorsoExtractor, "features_extractor_kwargs": extractor, "net_arch": []},
             **c.algo,
         )
+
+    def _see_env(self, env: gym.Env, prepared: bool) -> None:
+        """Set the env SB3 trains on: ``env`` through :class:`PreparedMap` (``prepared``) or as it is, flattened for DQN."""
+        self.map_preparation = PreparedMap(env, self.config.network.pool_input) if prepared else None
+        seen = self.map_preparation or env
+        self.train_env = Monitor(FlattenAction(seen) if self.flat else seen)
 
     def device_name(self) -> str:
         return device_description(self.model.device)
 
     def predict(self, obs, deterministic: bool = False) -> np.ndarray:
+        if self.map_preparation is not None:
+            obs = self.map_preparation.observation(obs)
         action, _ = self.model.predict(obs, deterministic=deterministic)
         if self.flat:
             return np.array(layout.unflatten_action(int(action), self.n_angles), dtype=np.int64)
@@ -178,8 +224,13 @@ class SB3Agent(NetworkAgent):
         return {"sb3_zip": torch.frombuffer(bytearray(buf.getvalue()), dtype=torch.uint8)}
 
     def load_state(self, state: dict[str, Any]) -> None:
-        zip_bytes = io.BytesIO(state["sb3_zip"].numpy().tobytes())
-        self.model = self.algorithm.load(zip_bytes, env=self.train_env, device=self.model.device)
+        """Load the SB3 zip. A zip saved before :class:`PreparedMap` (its observation space the env's own full map)
+        loads against the env as it is, with the extractor pooling as it did then."""
+        raw = state["sb3_zip"].numpy().tobytes()
+        saved, _, _ = load_from_zip_file(io.BytesIO(raw), device="cpu")
+        if saved["observation_space"] != self.train_env.observation_space:
+            self._see_env(self.env, prepared=self.map_preparation is None)
+        self.model = self.algorithm.load(io.BytesIO(raw), env=self.train_env, device=self.model.device)
         self.steps_done = int(self.model.num_timesteps)
 
 

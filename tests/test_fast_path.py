@@ -231,17 +231,42 @@ def test_sb3_extractor_gives_the_plain_torso_numbers_bit_for_bit(config):
 def test_sb3_dqn_trains_the_same_with_the_prepared_extractor(env, monkeypatch):
     """From the same seed, SB3's DQN past its first updates ends with the same parameters whether its extractor
     runs the torso's prepared path or the plain one (the path before it)."""
-    from helpers.sb3_plain import plain_extractor_forward
-
-    from videodrive.agents import sb3
+    from helpers.sb3_plain import use_plain_sb3_path
 
     def trained():
-        agent = make_agent("sb3-dqn", env, seed=3, preset="fast", algo={"learning_starts": 32, "train_freq": 4, "batch_size": 16})
+        agent = make_agent("sb3-dqn", env, seed=3, preset="fast", algo={"buffer_size": 2000, "learning_starts": 32, "train_freq": 4, "batch_size": 16})
         agent.learn(total_episodes=6)
         assert agent.model.num_timesteps > 64  # several updates
         return [p.detach().clone() for p in agent.model.policy.parameters()]
 
     new = trained()
-    monkeypatch.setattr(sb3.TorsoExtractor, "forward", plain_extractor_forward)
+    use_plain_sb3_path(monkeypatch)
     old = trained()
     assert all(torch.equal(a, b) for a, b in zip(new, old))
+
+
+@pytest.mark.parametrize("name, algo", [
+    ("sb3-dqn", {"buffer_size": 2000, "learning_starts": 32, "train_freq": 4, "batch_size": 16}),
+    ("sb3-ppo", {"n_steps": 64, "batch_size": 32, "n_epochs": 2}),
+    ("sb3-a2c", {}),
+])
+def test_sb3_trains_the_same_with_maps_prepared_in_the_env(env, monkeypatch, name, algo):
+    """From the same seed, an SB3 reference past several updates ends with the same parameters, bit for bit,
+    whether SB3 sees the maps pooled once by :class:`~videodrive.agents.sb3.PreparedMap` (its buffers holding them)
+    or the full uint8 maps, scaled by SB3 and pooled by the extractor in every batch (the path before it)."""
+    from videodrive.agents import sb3
+
+    def trained():
+        agent = make_agent(name, env, seed=3, preset="fast", algo=algo)
+        agent.learn(total_episodes=6)
+        assert agent.model.num_timesteps > 64  # several updates
+        return agent, [p.detach().clone() for p in agent.model.policy.parameters()]
+
+    new_agent, new = trained()
+    assert new_agent.model.observation_space["map"].shape == (2, W // 4, W // 4)  # SB3 holds the pooled map
+    monkeypatch.setattr(sb3.SB3Agent, "maps_prepared_in_env", False)
+    old_agent, old = trained()
+    assert old_agent.model.observation_space["map"].shape == (2, W, W)
+    assert all(torch.equal(a, b) for a, b in zip(new, old))
+    obs, _ = env.reset(seed=5)
+    assert np.array_equal(new_agent.predict(obs, deterministic=True), old_agent.predict(obs, deterministic=True))

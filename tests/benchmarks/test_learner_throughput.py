@@ -2,7 +2,7 @@
 
 Run with ``make benchmarks`` (or ``pytest tests/benchmarks/test_learner_throughput.py --benchmark-only -s``).
 One torch thread, the real clip solidWhiteRight.mp4 of the data folder (perceived as the default profile
-perceives it, cached), w = 224. For pg-ma, a2c-ma, dueling-dqn-sa and sb3-ppo it trains a fresh agent per
+perceives it, cached), w = 224. For pg-ma, a2c-ma, dueling-dqn-sa, sb3-ppo and sb3-dqn it trains a fresh agent per
 path and reports env steps per second of training (acting, env and updates together):
 
 * ``reference``: ``prepared_maps=False, batched_play=False`` with the ``fast`` network of 979b048 — the
@@ -14,8 +14,12 @@ path and reports env steps per second of training (acting, env and updates toget
 * ``new + lean`` and ``new + lean + channels_last``: the new path with the ``lean`` preset's network (``fast``'s
   with strided convs in place of conv + max-pool: a quarter of the conv work), without and with channels-last.
 
-For sb3-ppo the reference runs SB3's extractor on the plain ``Torso.forward`` (as before issue 16), ``new`` on the
-torso's prepared path (the same numbers) and ``new + lean`` with the ``lean`` network.
+For sb3-ppo and sb3-dqn the reference hands SB3 the full uint8 map and runs its extractor on the plain
+``Torso.forward`` (as before issue 16); ``new`` hands SB3 the map prepared once per observation
+(:class:`~videodrive.agents.sb3.PreparedMap`, since 2026-12-23, so its buffers hold the pooled map) and runs the
+torso's prepared path (the same numbers), and ``new + lean`` does so with the ``lean`` network; ``lean, full map to
+SB3`` is ``new + lean`` without :class:`~videodrive.agents.sb3.PreparedMap`, as the ``results/default`` grid of
+2026-12-23 ran the references.
 
 The paths take turns, two rounds, and each keeps its faster round, so that the machine's load hits them alike.
 For ``new + channels_last`` and ``new + lean`` it also reports the share of the run spent outside the networks'
@@ -35,7 +39,7 @@ import gymnasium as gym
 import pytest
 
 import videodrive.envs  # noqa: F401
-from helpers.sb3_plain import plain_extractor_forward
+from helpers.sb3_plain import use_plain_sb3_path
 from helpers.torch_threads import torch_threads
 from videodrive.agents import make_agent, sb3
 from videodrive.agents.network_config import NetworkConfig
@@ -52,10 +56,15 @@ NEW = {"prepared_maps": True, "batched_play": True, "network": FAST_979B048}
 NEW_CHANNELS_LAST = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK, "channels_last": True}
 NEW_LEAN = {"prepared_maps": True, "batched_play": True, "network": LEAN_NETWORK}
 NEW_LEAN_CHANNELS_LAST = {**NEW_LEAN, "channels_last": True}
+#: SB3 with the ``lean`` network as the grid of 2026-12-23 ran it: the full uint8 map handed to SB3, pooled by the
+#: extractor in every batch (the torso's prepared path otherwise).
+SB3_LEAN_FULL_MAP = dict(NEW_LEAN)
 #: The paths whose time outside the networks is reported.
 PROFILED = {"new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN}
 #: Training episodes per measured run (PG: 6 updates of K = 5; DQN past learning_starts).
-EPISODES = {"pg-ma": 30, "a2c-ma": 20, "dueling-dqn-sa": 20, "sb3-ppo": 20}
+EPISODES = {"pg-ma": 30, "a2c-ma": 20, "dueling-dqn-sa": 20, "sb3-ppo": 20, "sb3-dqn": 20}
+#: The SB3 references, measured on three paths only (SB3 has no batched play or channels-last option here).
+SB3_NAMES = ("sb3-ppo", "sb3-dqn")
 RESULTS: dict[tuple[str, str], float] = {}
 
 
@@ -72,7 +81,7 @@ def env(session_cache):
 
 
 def _options(name: str, path: dict) -> dict:
-    if name == "sb3-ppo":
+    if name in SB3_NAMES:
         return {"network": path["network"]}
     if name == "dueling-dqn-sa":
         return {k: v for k, v in path.items() if k != "batched_play"}
@@ -81,21 +90,23 @@ def _options(name: str, path: dict) -> dict:
 
 @contextmanager
 def sb3_extractor_path(path: dict):
-    """SB3's extractor on the reference path runs the plain ``Torso.forward``, as before issue 16; on the others
-    its prepared path (the same numbers, tests/test_fast_path.py)."""
+    """SB3 agents made inside it take the plain path on the reference path (the full map handed to SB3, the plain
+    ``Torso.forward``), as before issue 16; on the others the prepared one (the same numbers, tests/test_fast_path.py)."""
     with pytest.MonkeyPatch.context() as patch:
         if path is REFERENCE:
-            patch.setattr(sb3.TorsoExtractor, "forward", plain_extractor_forward)
+            use_plain_sb3_path(patch)
+        elif path is SB3_LEAN_FULL_MAP:
+            patch.setattr(sb3.SB3Agent, "maps_prepared_in_env", False)
         yield
 
 
 def steps_per_second(env, name: str, path: dict, profile: Path | None = None) -> float:
-    agent = make_agent(name, env, seed=0, preset="fast", **_options(name, path))
     profiler = cProfile.Profile() if profile else None
-    t0 = time.perf_counter()
-    if profiler:
-        profiler.enable()
     with sb3_extractor_path(path):
+        agent = make_agent(name, env, seed=0, preset="fast", **_options(name, path))
+        t0 = time.perf_counter()
+        if profiler:
+            profiler.enable()
         agent.learn(total_episodes=EPISODES[name])
     if profiler:
         profiler.disable()
@@ -124,7 +135,8 @@ def outside_networks_share(profile: Path) -> float:
 
 @pytest.mark.parametrize("name", list(EPISODES))
 def test_learner_throughput(benchmark, env, name, tmp_path):
-    paths = {"reference": REFERENCE, "new": NEW, "new + lean": NEW_LEAN} if name == "sb3-ppo" else {
+    paths = {"reference": REFERENCE, "new": NEW, "lean, full map to SB3": SB3_LEAN_FULL_MAP,
+             "new + lean": NEW_LEAN} if name in SB3_NAMES else {
         "reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN,
         "new + lean + channels_last": NEW_LEAN_CHANNELS_LAST}
     best = {label: 0.0 for label in paths}
@@ -137,7 +149,7 @@ def test_learner_throughput(benchmark, env, name, tmp_path):
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
     shares = {}
-    if name != "sb3-ppo":
+    if name not in SB3_NAMES:
         for label, path in PROFILED.items():
             with torch_threads(1):
                 steps_per_second(env, name, path, profile=tmp_path / "new.prof")
