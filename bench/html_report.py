@@ -14,9 +14,9 @@
 
 The pages are Jinja2 templates (``bench/templates/``) with their style and script inline: nothing is fetched
 from a network or a server, so they open from the file system offline. Everything on them is a function of the
-result store (no time stamps, no absolute paths), and the media are encoded on one thread with fixed options. The
-same store gives the same pages and curve panels; the replayed videos of real clips are not yet byte-stable across
-report runs (README, "Report page").
+result store (no time stamps, no absolute paths), and the media are encoded on one thread with fixed options
+(:mod:`videodrive.bench.web_video`). The same store gives the same pages, curve panels and videos, byte for byte, on
+one machine.
 """
 
 from __future__ import annotations

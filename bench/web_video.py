@@ -3,8 +3,9 @@
 :class:`~videodrive.envs.video_io.VideoWriter` writes OpenCV's ``mp4v`` (MPEG-4 Part 2), which no browser
 decodes. :class:`WebVideoWriter` encodes through PyAV instead: H.264 (libx264, yuv420p) in MP4 where PyAV's
 FFmpeg has the encoder, else VP9 (libvpx) in WebM — both play in Chromium, Firefox and Safari. The encoder
-runs on one thread with fixed options and the container gets no creation time, so the same frames give the
-same bytes (the committed report regenerates byte-identically).
+runs on one thread with fixed options (on a CPU with AVX-512, libx264's SIMD held to AVX2: :func:`x264_params`)
+and the container gets no creation time, so the same frames give the same bytes on one machine (the committed
+report regenerates byte-identically there).
 """
 
 from __future__ import annotations
@@ -36,6 +37,31 @@ WEB_CODECS: tuple[WebCodec, ...] = (
     WebCodec("libvpx-vp9", ".webm", 'video/webm; codecs="vp9"',
              {"crf": "36", "b": "0", "deadline": "good", "cpu-used": "4", "threads": "1", "row-mt": "0"}),
 )
+
+
+#: libx264's CPU flags up to AVX2, for a CPU with AVX-512 (see :func:`x264_params`). Every x86 CPU with AVX-512
+#: has all of them.
+X264_FLAGS_BELOW_AVX512 = "MMX2,SSE,SSE2,SSE2Fast,SSE3,SSSE3,SSE4.1,SSE4.2,LZCNT,AVX,FMA3,BMI1,BMI2,AVX2,Cache64"
+
+
+def cpu_has_avx512(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> bool:
+    """Whether the CPU reports AVX-512 (``avx512f`` among ``/proc/cpuinfo``'s flags); False where there is no such file."""
+    try:
+        text = Path(cpuinfo).read_text()
+    except OSError:
+        return False
+    return any(line.startswith("flags") and "avx512f" in line.split() for line in text.splitlines())
+
+
+def x264_params(params: str, avx512: bool) -> str:
+    """``params`` (libx264's ``x264-params``), on a CPU with AVX-512 with x264's SIMD held to AVX2.
+
+    With its AVX-512 code, libx264 (PyAV 18.1.1's wheel) encoded the same frames into other bytes from call to call
+    in one process on a real clip's replay, with one thread and every other option fixed: three replays, three
+    hashes, while ``asm`` without AVX-512 gave one hash in four encodes (and so did ``asm=0``, 4× slower; measured
+    2026-12-23). Elsewhere x264 picks its own code.
+    """
+    return f"{params}:asm={X264_FLAGS_BELOW_AVX512}" if avx512 else params
 
 
 def web_codec() -> WebCodec:
@@ -73,8 +99,10 @@ class WebVideoWriter:
         # No creation_time is written unless set; +bitexact keeps the muxer from stamping anything variable.
         self._container = av.open(str(self._tmp), "w", format=self.codec.suffix[1:],
                                   container_options={"fflags": "+bitexact"})
-        self._stream = self._container.add_stream(self.codec.encoder, rate=Fraction(int(fps), 1),
-                                                  options=dict(self.codec.options))
+        options = dict(self.codec.options)
+        if "x264-params" in options:
+            options["x264-params"] = x264_params(options["x264-params"], cpu_has_avx512())
+        self._stream = self._container.add_stream(self.codec.encoder, rate=Fraction(int(fps), 1), options=options)
         self._stream.width, self._stream.height = size
         self._stream.pix_fmt = "yuv420p"
         self._stream.codec_context.thread_count = 1

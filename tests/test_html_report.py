@@ -241,6 +241,40 @@ def test_a_moved_store_finds_its_clip_and_model_in_the_data_folder(tmp_path: Pat
     assert moved == {"perception": {"objects": {"model": str(data / "models" / "yf" / "m.onnx")}}, "w": 64}
 
 
+def test_web_video_gives_one_set_of_bytes_for_a_real_clip(shared_data: Path, tmp_path: Path) -> None:
+    """Sixty frames of the real clip desert.mp4, encoded three times in one process with the heap stirred between,
+    give one file. Before libx264 was held below AVX-512 on CPUs that have it, they gave a new file nearly every
+    time on such a CPU (four encodes, four hashes, 2026-12-23), and so did the report's replays."""
+    import cv2
+
+    capture = cv2.VideoCapture(str(shared_data / "videos" / "desert.mp4"))
+    frames = []
+    while len(frames) < 60:
+        ok, bgr = capture.read()
+        assert ok, "desert.mp4 has at least 60 frames"
+        frames.append(cv2.cvtColor(cv2.resize(bgr, (448, 448), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB))
+    capture.release()
+    stirred, written = [], set()
+    for k in range(3):
+        stirred.append(np.random.default_rng(k).bytes(1 << 20))
+        with WebVideoWriter(tmp_path / f"desert-{k}", 10, (448, 448)) as out:
+            for frame in frames:
+                out.write(frame)
+        written.add(out.path.read_bytes())
+    assert len(written) == 1
+
+
+def test_x264_is_held_below_avx512_only_where_the_cpu_has_it(tmp_path: Path) -> None:
+    from videodrive.bench.web_video import X264_FLAGS_BELOW_AVX512, cpu_has_avx512, x264_params
+
+    assert x264_params("threads=1", avx512=False) == "threads=1"
+    assert x264_params("threads=1", avx512=True) == f"threads=1:asm={X264_FLAGS_BELOW_AVX512}"
+    (tmp_path / "with").write_text("processor\t: 0\nflags\t\t: fpu sse2 avx2 avx512f avx512bw\n")
+    (tmp_path / "without").write_text("processor\t: 0\nflags\t\t: fpu sse2 avx2 avx512_vnni_x\n")
+    assert cpu_has_avx512(tmp_path / "with") and not cpu_has_avx512(tmp_path / "without")
+    assert not cpu_has_avx512(tmp_path / "absent")
+
+
 def test_web_video_is_deterministic_and_decodes(tmp_path: Path) -> None:
     import av
 
