@@ -23,8 +23,6 @@ from fnmatch import fnmatch
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
 from videodrive.agents import AGENTS, display_name
@@ -185,7 +183,7 @@ def compare_grids(a: Grid, b: Grid, names: tuple[str, str] = ("A", "B")) -> Comp
         return [float(r.test["reward"]) for r in grid.finished(env, agent) if r.test]
 
     tables = (("Table 1", Grid.per_seed_final, stats.iqm, "train_identical"),
-              ("Table 2", test_rewards, lambda v: float(np.mean(v)), "test_identical"))
+              ("Table 2", test_rewards, stats.mean, "test_identical"))
     cells = []
     for table, per_seed, statistic, same in tables:
         for env in envs:

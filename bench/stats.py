@@ -24,6 +24,27 @@ def iqm(values: Sequence[float]) -> float:
     return float(stats.trim_mean(np.asarray(values, float), 0.25))
 
 
+def iqm_along(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """:func:`iqm` of every slice of ``values`` along ``axis`` in one call: the bootstrap's vectorised form of it,
+    the same floats as :func:`iqm` slice by slice (scipy trims and averages each slice alike)."""
+    return stats.trim_mean(values, 0.25, axis=axis)
+
+
+def mean(values: Sequence[float]) -> float:
+    """The plain mean (Table 2's statistic over seeds)."""
+    return float(np.mean(np.asarray(values, float)))
+
+
+def mean_along(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """:func:`mean` of every slice along ``axis`` in one call."""
+    return np.mean(values, axis=axis)
+
+
+#: The statistics that have a vectorised form, which the bootstrap calls once on all its resamples; any other
+#: statistic is called resample by resample.
+VECTORISED = {iqm: iqm_along, mean: mean_along}
+
+
 def last_window(rewards: Sequence[float], window: int) -> np.ndarray:
     """The last ``window`` episode rewards of one run (all of them when there are fewer)."""
     return np.asarray(rewards, float)[-window:]
@@ -49,8 +70,8 @@ def seed_interval(per_seed: Sequence[float], statistic=iqm, confidence: float = 
         return None, None
     if np.all(values == values[0]):  # no spread: every resample gives the same value
         return float(values[0]), float(values[0])
-    res = stats.bootstrap((values,), lambda v, axis=-1: np.apply_along_axis(statistic, axis, v),
-                          confidence_level=confidence, n_resamples=N_RESAMPLES, method="percentile",
+    along = VECTORISED.get(statistic) or (lambda v, axis=-1: np.apply_along_axis(statistic, axis, v))
+    res = stats.bootstrap((values,), along, confidence_level=confidence, n_resamples=N_RESAMPLES, method="percentile",
                           random_state=np.random.default_rng(BOOTSTRAP_SEED))
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 

@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import copy
 import itertools
+import multiprocessing
 import subprocess
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers.frame_lanes import clip_lanes, frame_lanes
 from helpers.sealed_store import add_run, make_store
 
 from videodrive.agents import make_agent
@@ -21,7 +25,7 @@ from videodrive.bench.store import ResultStore, RunKey
 from videodrive.bench.tables import header, load_grid, write_claims, write_summary
 from videodrive.envs.cache import SCHEMA_VERSION
 from videodrive.envs.highway.config import OWNED_KEYS
-from videodrive.envs.perception import MODEL_FREE_PERCEPTION, canonical_perception, perceive_frames
+from videodrive.envs.perception import MODEL_FREE_PERCEPTION, canonical_perception
 from videodrive.envs.perception.base import LANE_BACKENDS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -111,13 +115,9 @@ def test_the_committed_store_was_made_by_this_code(name):
         assert version_differences(run.config()) in COMMITTED_STORES[name], run.key
 
 
-def first_lane_difference(video: Path, perception: dict[str, Any], other: dict[str, Any]) -> int | None:
-    """The first frame whose lanes, as the cache gets them (found, then tracked in frame order), differ to the bit
-    between two perception configs; None when no frame's do. Played without the detector and the depth model:
-    lanes are found from the (cropped) frame alone, so those backends do not change them."""
-    def lanes(config: dict[str, Any]):
-        return (frame.lanes for frame in perceive_frames(video, {**config, "objects": "none", "depth": "none"}, w=224))
-    for i, (a, b) in enumerate(itertools.zip_longest(lanes(perception), lanes(other))):
+def first_lane_difference(a_frames: Iterable[list[np.ndarray]], b_frames: Iterable[list[np.ndarray]]) -> int | None:
+    """The first frame whose lanes differ to the bit between two passes over a clip; None when no frame's do."""
+    for i, (a, b) in enumerate(itertools.zip_longest(a_frames, b_frames)):
         if a is None or b is None or len(a) != len(b) or not all(np.array_equal(p, q) for p, q in zip(a, b)):
             return i
     return None
@@ -142,8 +142,13 @@ def test_joint_lines_changes_no_byte_of_the_caches_its_runs_made_with_it_off_pla
     perception = real_perception(shared_data, load_profile("default"))
     assert perception["lanes"] == "hough", "the default profile's lanes are hough with its defaults (joint_lines on)"
     off = {**perception, "lanes": {"name": "hough", "joint_lines": False}}
-    first = {clip: first_lane_difference(shared_data / "videos" / f"{clip}.mp4", perception, off)
-             for clip in [*clips, "desert"]}
+    video = {clip: shared_data / "videos" / f"{clip}.mp4" for clip in [*clips, "desert"]}
+    # the two clips' four full passes on two spawned processes; desert's here, meanwhile, up to its first difference
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        passes = {(clip, way): pool.submit(clip_lanes, video[clip], config)
+                  for clip in clips for way, config in (("on", perception), ("off", off))}
+        first = {"desert": first_lane_difference(frame_lanes(video["desert"], perception), frame_lanes(video["desert"], off))}
+        first |= {clip: first_lane_difference(passes[clip, "on"].result(), passes[clip, "off"].result()) for clip in clips}
     assert first["desert"] is not None, "the option no longer changes desert's lanes: this comparison cannot fail"
     differ = {clip: frame for clip, frame in first.items() if clip != "desert" and frame is not None}
     assert differ == {}, f"joint_lines changes the lanes of {differ} (first frame): their runs made with it off must be made again"
