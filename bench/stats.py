@@ -19,25 +19,25 @@ N_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 
 
-def iqm(values: Sequence[float]) -> float:
-    """The interquartile mean: the mean of the middle 50 % (scipy's 25 % trimmed mean)."""
-    return float(stats.trim_mean(np.asarray(values, float), 0.25))
-
-
 def iqm_along(values: np.ndarray, axis: int = -1) -> np.ndarray:
-    """:func:`iqm` of every slice of ``values`` along ``axis`` in one call: the bootstrap's vectorised form of it,
-    the same floats as :func:`iqm` slice by slice (scipy trims and averages each slice alike)."""
+    """The interquartile mean (the mean of the middle 50 %: scipy's 25 % trimmed mean) of every slice of ``values``
+    along ``axis``, in one call: the bootstrap's vectorised form of :func:`iqm`."""
     return stats.trim_mean(values, 0.25, axis=axis)
+
+
+def iqm(values: Sequence[float]) -> float:
+    """The interquartile mean of ``values``."""
+    return float(iqm_along(np.asarray(values, float)))
+
+
+def mean_along(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The plain mean of every slice along ``axis``, in one call: the bootstrap's vectorised form of :func:`mean`."""
+    return np.mean(values, axis=axis)
 
 
 def mean(values: Sequence[float]) -> float:
     """The plain mean (Table 2's statistic over seeds)."""
-    return float(np.mean(np.asarray(values, float)))
-
-
-def mean_along(values: np.ndarray, axis: int = -1) -> np.ndarray:
-    """:func:`mean` of every slice along ``axis`` in one call."""
-    return np.mean(values, axis=axis)
+    return float(mean_along(np.asarray(values, float)))
 
 
 #: The statistics that have a vectorised form, which the bootstrap calls once on all its resamples; any other
