@@ -24,7 +24,9 @@ from torch import nn
 
 from videodrive.agents.learner import Learner, LearnerConfig, adam, minibatches
 from videodrive.agents.network import NetworkConfig, Torso
+from videodrive.agents.numpy_acting import NumpyActing
 from videodrive.agents.returns import dueling_q
+from videodrive.agents.sampling import pick, pick_approximate
 from videodrive.envs import layout
 from videodrive.envs.episode import Step
 
@@ -123,6 +125,7 @@ class DuelingDQN(Learner):
         self.q = DuelingQNetwork(self.map_shape, n, self.config.network)
         self.q_target = DuelingQNetwork(self.map_shape, n, self.config.network)
         self.q_target.load_state_dict(self.q.state_dict())
+        self.numpy_acting = NumpyActing({"value": (self.q.torso, self.q.value), "advantage": (self.q.torso, self.q.advantage)})
         stored = self.tensors({"map": np.zeros(self.map_shape, np.uint8), "scalars": np.zeros(layout.N_SCALARS, np.float32)})[0]
         self.memory = ReplayMemory(self.config.buffer_size, tuple(stored.shape[1:]), stored.cpu().numpy().dtype)
         self._episode_steps = 0  # steps of the episode being played (not yet in steps_done)
@@ -144,11 +147,25 @@ class DuelingDQN(Learner):
         return self.steps_done + self._episode_steps
 
     def predict(self, obs, deterministic: bool = True) -> np.ndarray:
-        """The greedy action argmax_a Q(s, a) (DQN acts greedily whatever ``deterministic`` says)."""
-        maps = torch.as_tensor(self.prepared_map(obs)[None], device=self.device)
+        """The greedy action argmax_a Q(s, a) (DQN acts greedily whatever ``deterministic`` says).
+
+        Where numpy is faster (:mod:`~videodrive.agents.numpy_acting`) it computes Q; a pick that rounding could
+        turn is made from torch's Q (:func:`~videodrive.agents.sampling.pick_approximate`), so it is torch's."""
+        prepared = self.prepared_map(obs)[None]
+        maps = torch.as_tensor(prepared, device=self.device)
         scalars = torch.as_tensor(np.asarray(obs["scalars"], np.float32)[None], device=self.device)
-        with torch.no_grad():
-            flat = int(self.run(self.q, maps, scalars).argmax(dim=1)[0])
+
+        def exact() -> torch.Tensor:
+            with torch.no_grad():
+                return self.run(self.q, maps, scalars).cpu()
+
+        fast = self.numpy_acting.for_maps(maps) if self.prepared else None
+        if fast is None:
+            flat = pick(exact(), True, None).tolist()[0]
+        else:
+            streams = fast.logits(prepared, scalars.cpu().numpy())
+            q = dueling_q(torch.from_numpy(streams["value"]), torch.from_numpy(streams["advantage"])).numpy()
+            flat = pick_approximate(q, True, None, exact)[0]
         return np.array(layout.unflatten_action(flat, self.n_angles), dtype=np.int64)
 
     def prepared_map(self, obs) -> np.ndarray:

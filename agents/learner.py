@@ -44,7 +44,8 @@ class LearnerConfig:
     # Keep the conv weights channels-last (NHWC), so that the CPU convolutions take their faster kernels: on one
     # thread an update's forward + backward of the fast actor costs 0.73× and acting on one map 0.82× (docs/design.md
     # "What a training step costs"). The sums run in another order, so the numbers differ (≈ 1e-8 in a logit) and
-    # a run differs from one without it; off by default, so that the committed stores are what the code makes.
+    # a run differs from one without it; off by default, so that the committed stores are what the code makes. With it
+    # the actors act in torch (agents/numpy_acting.py needs the plain layout).
     channels_last: bool = False
 
 

@@ -133,9 +133,10 @@ class Torso(nn.Module):
         self.head = nn.Sequential(nn.Linear(n + self.attention.out_features, config.out_features), nn.ReLU())
         self.out_features = config.out_features
 
-        # The same modules, as forward_prepared walks them (plain lists: the parameters stay registered in cnn).
-        self._convs = [m for m in self.cnn if isinstance(m, nn.Conv2d)]
-        self._fcs = [m for m in self.cnn if isinstance(m, nn.Linear)]
+        #: The convolutions and the fully connected layers of ``cnn`` in order, as ``forward_prepared`` walks them
+        #: (plain tuples: the parameters stay registered in ``cnn``).
+        self.convs: tuple[nn.Conv2d, ...] = tuple(m for m in self.cnn if isinstance(m, nn.Conv2d))
+        self.fcs: tuple[nn.Linear, ...] = tuple(m for m in self.cnn if isinstance(m, nn.Linear))
 
     def forward(self, maps: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         """Features of raw maps (uint8, or float already in [0, 1]) and scalars: the layers as listed."""
@@ -146,10 +147,10 @@ class Torso(nn.Module):
     def forward_prepared(self, prepared: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         """Features of maps already through :func:`prepare_maps` (with this torso's ``pool_input``)."""
         x = prepared.float() / 255.0 if prepared.dtype == torch.uint8 else prepared
-        for conv in self._convs:
+        for conv in self.convs:
             x = torch.relu(max_pool_2x2(conv(x)) if self.config.max_pool else conv(x))
         x = x.flatten(1)
-        for fc in self._fcs:
+        for fc in self.fcs:
             x = torch.relu(fc(x))
         return self.head(torch.cat([x, self.attention(scalars.float())], dim=1))
 

@@ -14,11 +14,15 @@ Actions are always stored in the env's form ``(speed, angle index)``.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 from torch.distributions import Categorical
 
 from videodrive.agents.network import NetworkConfig, Torso
+from videodrive.agents.numpy_acting import NumpyActing
+from videodrive.agents.sampling import pick, pick_approximate
+from videodrive.envs.layout import unflatten_action
 
 
 class Actor(nn.Module):
@@ -62,6 +66,7 @@ class ActorSet(nn.Module):
         self.n_angles = n_angles
         sizes = {"speed": n_speeds, "angle": n_angles} if factored else {"joint": n_speeds * n_angles}
         self.actors = nn.ModuleDict({name: Actor(map_shape, n, config) for name, n in sizes.items()})
+        self.numpy_acting = NumpyActing({name: (actor.torso, actor.logits) for name, actor in self.actors.items()})
 
     def targets(self, actions: torch.Tensor) -> dict[str, torch.Tensor]:
         """Each actor's action index of env-form actions ``(B, 2)``."""
@@ -84,15 +89,23 @@ class ActorSet(nn.Module):
     @torch.no_grad()
     def act(self, maps: torch.Tensor, scalars: torch.Tensor, deterministic: bool, generator: torch.Generator | None,
             prepared: bool = False) -> torch.Tensor:
-        """Env-form actions ``(B, 2)``: sampled with ``generator`` (on CPU), or the most likely."""
-        picks = {}
+        """Env-form actions ``(B, 2)``: sampled with ``generator`` (on CPU, as ``torch.multinomial`` draws), or the
+        most likely. On one prepared map numpy computes the logits where it is faster
+        (:mod:`~videodrive.agents.numpy_acting`); :func:`~videodrive.agents.sampling.pick_approximate` then decides
+        from torch's logits any pick that rounding could turn, so the actions and the generator's state are torch's."""
+        fast = self.numpy_acting.for_maps(maps) if prepared else None
+        approximate = fast.logits(maps.numpy(), scalars.numpy()) if fast is not None else None
+        picks: dict[str, list[int]] = {}
         for name in self.actors:
-            logits = self.logits(name, maps, scalars, prepared).cpu()
-            if deterministic:
-                picks[name] = logits.argmax(dim=1)
+            def exact(name=name) -> torch.Tensor:
+                return self.logits(name, maps, scalars, prepared).cpu()
+
+            if approximate is None:
+                picks[name] = pick(exact(), deterministic, generator).tolist()
             else:
-                picks[name] = torch.multinomial(torch.softmax(logits, dim=1), 1, generator=generator).squeeze(1)
+                picks[name] = pick_approximate(approximate[name], deterministic, generator, exact)
         if self.factored:
-            return torch.stack([picks["speed"], picks["angle"]], dim=1)
-        flat = picks["joint"]
-        return torch.stack([flat // self.n_angles, flat % self.n_angles], dim=1)
+            rows = list(zip(picks["speed"], picks["angle"]))
+        else:
+            rows = [unflatten_action(flat, self.n_angles) for flat in picks["joint"]]
+        return torch.from_numpy(np.array(rows, dtype=np.int64).reshape(-1, 2))

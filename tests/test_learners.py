@@ -204,9 +204,9 @@ def test_min_map_size_is_the_smallest_side_the_layers_take(config):
 def test_strided_torso_halves_each_side_like_conv_and_pool():
     """224² through the strided network: 56 → 26 → 11 (16·11·11 = 1936), as through the fast one; no max-pool."""
     fast, strided = Torso((2, 224, 224), FAST_NETWORK), Torso((2, 224, 224), STRIDED)
-    assert fast._fcs[0].in_features == strided._fcs[0].in_features == 16 * 11 * 11
+    assert fast.fcs[0].in_features == strided.fcs[0].in_features == 16 * 11 * 11
     assert not any(isinstance(m, torch.nn.MaxPool2d) for m in strided.cnn)
-    assert all(m.stride == (2, 2) for m in strided._convs)
+    assert all(m.stride == (2, 2) for m in strided.convs)
     maps = torch.randint(0, 255, (3, 2, 224, 224), dtype=torch.uint8)
     scalars = torch.rand(3, 6)
     from videodrive.agents.network import prepare_maps

@@ -12,7 +12,10 @@ path and reports env steps per second of training (acting, env and updates toget
 * ``new + channels_last``: the new path with the ``fast`` preset's network of today and its conv weights kept
   channels-last (``channels_last=True``: faster CPU kernels, floats summed in another order);
 * ``new + lean`` and ``new + lean + channels_last``: the new path with the ``lean`` preset's network (``fast``'s
-  with strided convs in place of conv + max-pool: a quarter of the conv work), without and with channels-last.
+  with strided convs in place of conv + max-pool: a quarter of the conv work), without and with channels-last;
+* ``new + lean, torch acting``: ``new + lean`` with the networks' outputs for acting on one map computed by torch,
+  as before 2026-12-24, instead of numpy (:mod:`~videodrive.agents.numpy_acting`, which every
+  prepared path uses where it is faster: the same actions and numbers, tests/test_numpy_acting.py).
 
 For sb3-ppo and sb3-dqn the reference hands SB3 the full uint8 map and runs its extractor on the plain
 ``Torso.forward`` (as before issue 16); ``new`` hands SB3 the map prepared once per observation
@@ -41,7 +44,7 @@ import pytest
 import videodrive.envs  # noqa: F401
 from helpers.sb3_plain import use_plain_sb3_path
 from helpers.torch_threads import torch_threads
-from videodrive.agents import make_agent, sb3
+from videodrive.agents import make_agent, numpy_acting, sb3
 from videodrive.agents.network_config import NetworkConfig
 from videodrive.agents.presets import FAST_NETWORK, LEAN_NETWORK
 from videodrive.bench.harness import real_perception
@@ -56,6 +59,8 @@ NEW = {"prepared_maps": True, "batched_play": True, "network": FAST_979B048}
 NEW_CHANNELS_LAST = {"prepared_maps": True, "batched_play": True, "network": FAST_NETWORK, "channels_last": True}
 NEW_LEAN = {"prepared_maps": True, "batched_play": True, "network": LEAN_NETWORK}
 NEW_LEAN_CHANNELS_LAST = {**NEW_LEAN, "channels_last": True}
+#: ``new + lean`` with torch computing the logits for acting (a copy: paths are told apart by identity).
+NEW_LEAN_TORCH_ACTING = dict(NEW_LEAN)
 #: SB3 with the ``lean`` network as the grid of 2026-12-23 ran it: the full uint8 map handed to SB3, pooled by the
 #: extractor in every batch (the torso's prepared path otherwise).
 SB3_LEAN_FULL_MAP = dict(NEW_LEAN)
@@ -89,20 +94,24 @@ def _options(name: str, path: dict) -> dict:
 
 
 @contextmanager
-def sb3_extractor_path(path: dict):
-    """SB3 agents made inside it take the plain path on the reference path (the full map handed to SB3, the plain
-    ``Torso.forward``), as before issue 16; on the others the prepared one (the same numbers, tests/test_fast_path.py)."""
+def code_path(path: dict):
+    """What a path changes beyond the agent's options: SB3 agents made inside it take the plain path on the
+    reference path (the full map handed to SB3, the plain ``Torso.forward``), as before issue 16, and on the others
+    the prepared one (the same numbers, tests/test_fast_path.py); on ``new + lean, torch acting`` torch computes the
+    actors' logits for acting."""
     with pytest.MonkeyPatch.context() as patch:
         if path is REFERENCE:
             use_plain_sb3_path(patch)
         elif path is SB3_LEAN_FULL_MAP:
             patch.setattr(sb3.SB3Agent, "maps_prepared_in_env", False)
+        elif path is NEW_LEAN_TORCH_ACTING:
+            patch.setattr(numpy_acting.NumpyActing, "for_maps", lambda self, prepared: None)
         yield
 
 
 def steps_per_second(env, name: str, path: dict, profile: Path | None = None) -> float:
     profiler = cProfile.Profile() if profile else None
-    with sb3_extractor_path(path):
+    with code_path(path):
         agent = make_agent(name, env, seed=0, preset="fast", **_options(name, path))
         t0 = time.perf_counter()
         if profiler:
@@ -115,8 +124,10 @@ def steps_per_second(env, name: str, path: dict, profile: Path | None = None) ->
 
 
 #: The networks' entry points on the new path: the actors' and critic's (policy.py) and the Q network's (dqn.py)
-#: ``forward_prepared`` — each covers its torso, pooling and ReLU included, and none calls another.
+#: ``forward_prepared`` — each covers its torso, pooling and ReLU included, and none calls another — and the actors'
+#: logits for acting in numpy (numpy_acting.py's ``logits``).
 NETWORK_FILES = (os.path.join("agents", "policy.py"), os.path.join("agents", "dqn.py"))
+NUMPY_ACTING_FILE = os.path.join("agents", "numpy_acting.py")
 
 
 def outside_networks_share(profile: Path) -> float:
@@ -125,7 +136,8 @@ def outside_networks_share(profile: Path) -> float:
     total = max(ct for (_, _, _, ct, _) in stats.stats.values())
     inside = 0.0
     for (file, _, func), (_, _, _, ct, _) in stats.stats.items():
-        forward = func == "forward_prepared" and file.endswith(NETWORK_FILES)
+        forward = (func == "forward_prepared" and file.endswith(NETWORK_FILES)) or (
+            func == "logits" and file.endswith(NUMPY_ACTING_FILE))
         backward = func == "backward" and file.endswith(os.path.join("torch", "_tensor.py"))
         optimiser = func == "step" and file.endswith(os.path.join("optim", "adam.py"))
         if forward or backward or optimiser:
@@ -139,6 +151,8 @@ def test_learner_throughput(benchmark, env, name, tmp_path):
              "new + lean": NEW_LEAN} if name in SB3_NAMES else {
         "reference": REFERENCE, "new": NEW, "new + channels_last": NEW_CHANNELS_LAST, "new + lean": NEW_LEAN,
         "new + lean + channels_last": NEW_LEAN_CHANNELS_LAST}
+    if name not in SB3_NAMES:
+        paths["new + lean, torch acting"] = NEW_LEAN_TORCH_ACTING
     best = {label: 0.0 for label in paths}
 
     def measure() -> None:
