@@ -35,8 +35,8 @@
     pg-ma 4.17–5.31×, a2c-ma 1.91–2.06×, dueling-dqn-sa 7.03–7.41× over two runs
     (``fast`` on the new path: 2.38–2.44×, 1.27–1.28×, 2.99–3.15×); since
     2026-12-24, with the actors acting on one map in numpy (the same actions,
-    agents/numpy_acting.py), a2c-ma 2.59–2.87× and pg-ma 4.80–5.00× over three
-    runs on another machine;
+    agents/numpy_acting.py), a2c-ma 2.59–3.37× over six runs and pg-ma
+    4.58–5.00× over five, on another machine;
   - where the default profile runs (the three real clips at w = 224, its env
     config, 300 episodes, seeds 0–4, the five learners; the store is
     ``results/lean-check``): ``videodrive report --compare results/default-fast

@@ -39,14 +39,22 @@ def _threads_per_worker(workers: int) -> int:
     return max(1, (os.cpu_count() or 1) // workers)
 
 
+def use_threads(threads: int) -> None:
+    """Compute on ``threads`` threads: torch's pool and the BLAS numpy calls (acting in numpy, agents/numpy_acting.py),
+    so that the workers of a grid share the cores instead of each starting a pool the size of the machine."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(threads)
+    threadpool_limits(threads, user_api="blas")
+
+
 def _init_worker(threads: int) -> None:
-    """Bench worker start-up: end with the parent, and share the cores (one torch/OpenCV pool per worker)."""
+    """Bench worker start-up: end with the parent, and share the cores (one torch/BLAS/OpenCV pool per worker)."""
     from videodrive.envs.orphans import die_with_parent
 
     die_with_parent()
-    import torch
-
-    torch.set_num_threads(threads)
+    use_threads(threads)
     try:
         import cv2
 
@@ -130,9 +138,7 @@ class RayExecutor(Executor):
 
 def _ray_execute(spec: RunSpec, store_root: str, resume: bool, threads: int) -> str:
     if threads:
-        import torch
-
-        torch.set_num_threads(threads)
+        use_threads(threads)
     return execute(spec, store_root, resume)
 
 
