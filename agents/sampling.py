@@ -14,9 +14,8 @@ logits to get there.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import math
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -70,7 +69,9 @@ def pick_approximate(logits: np.ndarray, deterministic: bool, generator: torch.G
             return pick(exact(), True, None).tolist()
         return [argmax(row) for row in rows]
     draws = torch.empty(logits.shape).exponential_(1, generator=generator)  # what torch.multinomial draws
-    scores = [[p / q for p, q in zip(softmax(row), qs)] for row, qs in zip(rows, draws.tolist())]
-    if any(near_tie(row) for row in scores):
-        return (torch.softmax(exact(), dim=1) / draws).argmax(dim=1).tolist()
-    return [argmax(row) for row in scores]
+    draw_rows = draws.tolist()
+    if all(q > 0.0 for qs in draw_rows for q in qs):  # (a draw of exactly 0 is possible, if rare: torch's way then)
+        scores = [[p / q for p, q in zip(softmax(row), qs)] for row, qs in zip(rows, draw_rows)]
+        if not any(near_tie(row) for row in scores):
+            return [argmax(row) for row in scores]
+    return (torch.softmax(exact(), dim=1) / draws).argmax(dim=1).tolist()  # torch.multinomial's pick, these draws
