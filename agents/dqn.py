@@ -152,8 +152,9 @@ class DuelingDQN(Learner):
         Where numpy is faster (:mod:`~videodrive.agents.numpy_acting`) it computes Q; a pick that rounding could
         turn is made from torch's Q (:func:`~videodrive.agents.sampling.pick_approximate`), so it is torch's."""
         prepared = self.prepared_map(obs)[None]
+        scalars_row = np.asarray(obs["scalars"], np.float32)[None]
         maps = torch.as_tensor(prepared, device=self.device)
-        scalars = torch.as_tensor(np.asarray(obs["scalars"], np.float32)[None], device=self.device)
+        scalars = torch.as_tensor(scalars_row, device=self.device)
 
         def exact() -> torch.Tensor:
             with torch.no_grad():
@@ -163,7 +164,7 @@ class DuelingDQN(Learner):
         if fast is None:
             flat = pick(exact(), True, None).tolist()[0]
         else:
-            streams = fast.logits(prepared, scalars.cpu().numpy())
+            streams = fast.logits(prepared, scalars_row)
             q = dueling_q(torch.from_numpy(streams["value"]), torch.from_numpy(streams["advantage"])).numpy()
             flat = pick_approximate(q, True, None, exact)[0]
         return np.array(layout.unflatten_action(flat, self.n_angles), dtype=np.int64)

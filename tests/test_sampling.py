@@ -24,16 +24,15 @@ def _logits(generator: torch.Generator, batch: int, n: int) -> torch.Tensor:
 @pytest.mark.parametrize("deterministic", [False, True], ids=["sampled", "deterministic"])
 def test_on_torchs_logits_it_is_torch_multinomial(deterministic):
     data = torch.Generator().manual_seed(0)
-    ours, theirs = torch.Generator().manual_seed(1), torch.Generator().manual_seed(1)
+    ours, torchs, theirs = (torch.Generator().manual_seed(1) for _ in range(3))
     for k in range(3000):
         logits = _logits(data, 1 + k % 5, (3, 5, 15, 1)[k % 4])
         expected = (logits.argmax(dim=1) if deterministic else
                     torch.multinomial(torch.softmax(logits, dim=1), 1, generator=theirs).squeeze(1))
         got = pick_approximate(logits.numpy(), deterministic, ours, lambda: logits)
         assert got == expected.tolist(), k
-    assert torch.equal(ours.get_state(), theirs.get_state())
-    assert torch.equal(pick(logits, deterministic, torch.Generator().manual_seed(3)),
-                       pick(logits, deterministic, torch.Generator().manual_seed(3)))
+        assert torch.equal(pick(logits, deterministic, torchs), expected), k  # the torch path, as it always picked
+    assert torch.equal(ours.get_state(), theirs.get_state()) and torch.equal(torchs.get_state(), theirs.get_state())
 
 
 def test_rounding_never_turns_a_pick():
