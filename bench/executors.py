@@ -71,6 +71,7 @@ def _init_worker(threads: int) -> None:
     from videodrive.envs.orphans import die_with_parent
 
     die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent stops the workers
     use_threads(threads)
     # tqdm's default lock is a multiprocessing semaphore, which a worker killed with SIGKILL would leak (the
     # resource tracker warns of it at the end); a worker's bars need only a lock of its own threads.

@@ -18,6 +18,7 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -232,13 +233,14 @@ def run_grid(
     ran = 0
     claimed: list[RunKey] = []
     elsewhere: list[RunKey] = []
+    runs = runner.run(todo, str(store.root), resume)
     try:
-        with bar:
+        with bar, closing(runs):  # closed at once when the grid stops: the executor ends its workers
             def status() -> None:
                 bar.set_postfix_str(f"running {runner.started()}, failed {len(failed)}, episodes {episodes_done}/{episodes_total}")
 
             status()
-            for spec, result in runner.run(todo, str(store.root), resume):
+            for spec, result in runs:
                 if result == CLAIMED:
                     claimed.append(spec.key)
                 elif result == SKIPPED:

@@ -82,7 +82,7 @@ def progress(specs: Sequence[RunSpec], store: ResultStore, reference: ResultStor
         rows = logs[spec.key]
         episodes, steps = len(rows), sum(int(r["length"]) for r in rows)
         if run.finished:
-            last = float(np.mean([float(r["reward"]) for r in rows[-window:]]))
+            last = float(np.mean([float(r["reward"]) for r in rows[-window:]])) if rows else None
             out.append(RunProgress(spec, True, episodes, steps, run.seconds(), last, 0.0))
             continue
         seeds = finished.get((spec.key.env, spec.key.agent))
@@ -144,7 +144,8 @@ def summary(runs: Sequence[RunProgress], workers: int) -> str:
         lines.append("the grid is complete: `videodrive report` draws its tables; last-window means of its seeds:")
     for env in envs:
         for agent in dict.fromkeys(r.spec.key.agent for r in runs if r.spec.key.env == env):
-            means = [r.last_mean for r in done if r.spec.key.env == env and r.spec.key.agent == agent]
+            means = [r.last_mean for r in done if r.spec.key.env == env and r.spec.key.agent == agent
+                     and r.last_mean is not None]
             if means:
                 lines.append(f"  {env} {agent}: {min(means):.1f} to {max(means):.1f} ({len(means)} seeds)")
     return "\n".join(lines) + "\n"

@@ -3,8 +3,8 @@
 A long grid is run in slices, each resumed from the last (``--resume``), on whatever day and code revision it
 happens to run. ``slices.json`` in the store's root says, for each slice: when it started and ended (UTC), the
 code revision, the executor and workers, the profile, how many runs it ran, finished and failed, and the machine's
-speed (:mod:`videodrive.bench.machine_speed`) measured at its start and at its end. A slice stopped by Ctrl-C is
-ended there (``interrupted``, with the runs it finished and no end reading); one whose process was killed keeps
+speed (:mod:`videodrive.bench.machine_speed`) measured at its start and at its end. A slice stopped by Ctrl-C or SIGTERM is
+ended there (``interrupted``, with the runs it finished and no end reading); one whose process was killed (SIGKILL) keeps
 ``ended: null`` and shows as cut off. ``bench.md`` lists the slices, so that a store's wall
 time is read beside the speed of the machine on the days it ran.
 
@@ -51,7 +51,7 @@ def begin_slice(root: str | Path, *, profile: str, executor: str, workers: int, 
 def end_slice(root: str | Path, index: int, *, ran: int, failed: int, reading: SpeedReading | None,
               interrupted: bool = False) -> None:
     """Complete slice ``index``'s record: it ended now, having run ``ran`` runs to their end, ``failed`` of them
-    failed; ``interrupted`` when it stopped before its last run (Ctrl-C)."""
+    failed; ``interrupted`` when it stopped before its last run (Ctrl-C, SIGTERM)."""
     root = Path(root)
     slices = read_slices(root)
     slices[index].update({"ended": utc_now(), "ran": ran, "failed": failed, "interrupted": interrupted,

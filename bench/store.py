@@ -214,13 +214,13 @@ class Run:
 
     def seal_problems(self) -> dict[str, str] | None:
         """How the run's files differ from its seal: file name → what is wrong, for each truncated, edited or
-        missing file ({} when every sealed file is intact); None for a run without a seal (unfinished, or
-        finished before sealing existed)."""
+        missing file, and each of :data:`SEALED_FILES` the seal lacks ({} when every file is sealed and intact);
+        None for a run without a seal (unfinished, or finished before sealing existed)."""
         status = self.status()
         seals = status.get("files") if status["status"] == "finished" else None
         if seals is None:
             return None
-        problems = {}
+        problems = {name: f"{name} was not there when the run was sealed" for name in SEALED_FILES if name not in seals}
         for name, seal in sorted(seals.items()):
             f = self.path / name
             if not f.is_file():

@@ -18,6 +18,7 @@ import pytest
 
 from videodrive.bench import cli
 from videodrive.bench import store as store_module
+from videodrive.bench.commands.bench import MAX_FAILURES_STATUS, failures_exit_status
 from videodrive.bench.run_claim import CLAIM_FILE, live_holder, read_holder, try_claim
 from videodrive.bench.store import ResultStore, RunKey
 from videodrive.envs.scratch import owner_pid, process_running
@@ -51,9 +52,11 @@ def reference(tmp_path_factory) -> dict[str, str]:
     return tables(root / "reports")
 
 
-def kill_a_worker_mid_run(tmp_path: Path, *extra: str) -> tuple[subprocess.CompletedProcess, list[psutil.Process], int]:
-    """Run the grid on 2 workers and SIGKILL the worker of :data:`KILLED` once it is past its first checkpoint;
-    returns the finished command, every process it started, and the killed worker's pid."""
+def kill_a_worker_mid_run(tmp_path: Path, *extra: str, stop_the_grid: int | None = None,
+                          ) -> tuple[subprocess.CompletedProcess, list[psutil.Process], int]:
+    """Run the grid on 2 workers and SIGKILL the worker of :data:`KILLED` once it is past its first checkpoint
+    (``stop_the_grid``: send that signal to the command instead); returns the finished command, every process it
+    started, and the pid of the worker that ran :data:`KILLED`."""
     results = tmp_path / "results"
     proc = subprocess.Popen(command("bench", *GRID, "--workers", "2", "--results", str(results), "--reports",
                                     str(tmp_path / "reports"), "--no-progress", *extra),
@@ -70,13 +73,13 @@ def kill_a_worker_mid_run(tmp_path: Path, *extra: str) -> tuple[subprocess.Compl
         except (OSError, ValueError, psutil.Error):
             continue
         if rows >= 7 and pid and pid != proc.pid:  # past the checkpoint after episode 5, in a worker
-            os.kill(pid, signal.SIGKILL)
+            os.kill(pid if stop_the_grid is None else proc.pid, signal.SIGKILL if stop_the_grid is None else stop_the_grid)
             break
         time.sleep(0.02)
     else:
         proc.kill()
         pytest.fail(f"the grid ended before a worker could be killed mid-run: {proc.communicate()[1][-3000:]}")
-    out, err = proc.communicate(timeout=300)
+    out, err = proc.communicate(timeout=300 if stop_the_grid is None else 60)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), list(seen.values()), pid
 
 
@@ -92,7 +95,7 @@ def assert_nothing_left(processes: list[psutil.Process], results: Path) -> None:
 def test_a_killed_worker_fails_its_run_and_the_grid_goes_on(tmp_path, reference):
     done, processes, pid = kill_a_worker_mid_run(tmp_path, "--retries", "0")
     results = tmp_path / "results"
-    assert done.returncode == 0, done.stderr[-3000:]  # as for a crashing run: failures are counted, not fatal
+    assert done.returncode == 1, done.stderr[-3000:]  # the count of failed runs; the grid went on to its end
     assert f"1 failed: {KILLED}" in done.stdout
     assert "Traceback" not in done.stderr and "leaked" not in done.stderr and "BrokenProcessPool" not in done.stderr
     status = {r.key: r.status() for r in ResultStore(results).runs()}
@@ -118,6 +121,30 @@ def test_a_killed_worker_s_run_is_retried_from_its_checkpoint(tmp_path, referenc
     assert status["status"] == "finished" and "SIGKILL" in status["worker_deaths"][0]
     assert_nothing_left(processes, tmp_path / "results")
     assert tables(tmp_path / "reports") == reference
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_to_the_command_stops_the_grid_cleanly_and_resume_completes_it(tmp_path, reference, signum):
+    started = time.monotonic()
+    done, processes, _ = kill_a_worker_mid_run(tmp_path, stop_the_grid=signum)
+    results = tmp_path / "results"
+    assert done.returncode == 128 + signum, done.stderr[-3000:]
+    assert time.monotonic() - started < 120
+    assert f"videodrive bench: stopped by {signal.Signals(signum).name}" in done.stderr and "--resume" in done.stderr
+    assert "Traceback" not in done.stderr and "leaked" not in done.stderr
+    last = json.loads((results / "slices.json").read_text())["slices"][-1]
+    assert last["interrupted"] is True and last["ended"] is not None
+    assert_nothing_left(processes, results)
+    assert ResultStore(results).run(KILLED).status()["status"] == "running"  # not finished: --resume continues it
+    again = subprocess.run(command("bench", *GRID, "--resume", "--results", str(results), "--reports",
+                                   str(tmp_path / "reports"), "--no-progress"), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert tables(tmp_path / "reports") == reference
+
+
+def test_the_exit_status_counts_the_failed_runs():
+    assert [failures_exit_status(n) for n in (0, 1, 7)] == [0, 1, 7]
+    assert failures_exit_status(250) == MAX_FAILURES_STATUS == 100
 
 
 # ------------------------------------------------------- one writer per run

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -39,7 +41,11 @@ DEFAULT_REPORTS = Path("reports")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="run a profile's grid of env × agent × seed into the result store and write reports/")
+    p = sub.add_parser("bench", help="run a profile's grid of env × agent × seed into the result store and write reports/",
+                       epilog="exit status: 0 when every run finished; N (at most 100) when N runs failed, their "
+                              "reports written all the same; 2 for a bad argument, profile or store; 130 when "
+                              "stopped by Ctrl-C, 143 by SIGTERM (the finished runs stay in the store: rerun with "
+                              "--resume to go on)")
     p.add_argument("--profile", default="default",
                    help=f"a built-in profile ({', '.join(builtin_profiles())}) or a FILE.toml (default: default)")
     p.add_argument("--envs", nargs="+", default=None,
@@ -94,9 +100,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=report)
 
 
+class Stopped(KeyboardInterrupt):
+    """The grid was stopped by a signal (SIGTERM, what a scheduler or a session's end sends): raised in the main
+    thread so that it unwinds as Ctrl-C does, ending the slice and the workers and releasing the claims."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def sigterm_stops_the_grid() -> Iterator[None]:
+    """While the grid runs, SIGTERM raises :class:`Stopped` instead of ending the process where it stands."""
+    if threading.current_thread() is not threading.main_thread():  # signal handlers belong to the main thread
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise Stopped(signum)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(args: argparse.Namespace) -> int:
-    with disk_faults_said(args.results):
-        return _run(args)
+    try:
+        with sigterm_stops_the_grid(), disk_faults_said(args.results):
+            return _run(args)
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
+        print(f"videodrive bench: stopped by {signal.Signals(signum).name}; the finished runs stay in {args.results}: "
+              "rerun with --resume to go on", file=sys.stderr, flush=True)
+        return 128 + signum
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -138,7 +176,17 @@ def _run(args: argparse.Namespace) -> int:
     with disk_faults_said(args.reports):
         status = write(args.results, args.reports, profile.preset)  # the report of this grid: its learners' preset
     print(f"reports of this run in {args.reports}", flush=True)
-    return status
+    return failures_exit_status(len(result.failed)) or status
+
+
+#: The highest exit status that counts failed runs: more failures still exit with it.
+MAX_FAILURES_STATUS = 100
+
+
+def failures_exit_status(failed: int) -> int:
+    """``videodrive bench``'s exit status for a grid that got to its end: the number of its runs that failed
+    (0: all finished), at most :data:`MAX_FAILURES_STATUS`, so that a script or ``make`` sees a failed run."""
+    return min(failed, MAX_FAILURES_STATUS)
 
 
 @contextmanager
