@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report paper-fast driving generalise lint test test-slow benchmarks clean
+.PHONY: install bench report paper-fast driving generalise lint docs test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -62,6 +62,14 @@ generalise: install
 ## --check` is not part of it: the tree's hand-aligned continuation lines are not ruff format's layout.
 lint: install
 	$(BIN)/ruff check .
+
+## docs: the guides of docs/ and the API reference drawn from the docstrings (mkdocs.yml), built offline with
+## --strict (a broken link or a docstring that does not render fails it) into .cache/site; open .cache/site/index.html
+docs: install
+	$(BIN)/pip install -q -e '.[docs]'
+	@# `python -m`: the mkdocs script would put .venv/bin first on the path, where griffe takes the `videodrive`
+	@# console script for the package.
+	$(BIN)/python -m mkdocs build --strict --quiet
 
 ## test: the test suite (long runs and benchmarks skipped)
 test: install

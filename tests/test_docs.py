@@ -63,3 +63,18 @@ def test_nothing_points_outside_the_repository():
             if path.is_file() and path.suffix in (".py", ".md", ".toml", ".txt"):
                 hits += [f"{path.relative_to(REPO)}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1) if pattern.search(line)]
     assert not hits, f"references outside the repository: {hits}"
+
+
+#: ``[text](target)`` of a markdown page, the target without its anchor; web links and pure anchors excluded.
+RELATIVE_LINK = re.compile(r"\]\((?!https?://|mailto:|#)([^)#\s]+)(?:#[^)\s]*)?\)")
+
+
+def test_every_relative_link_of_the_docs_names_a_file_that_exists():
+    """The guides' and the README's links to other files of the repository (the built site shows the ones that leave
+    docs/ as paths, docs/_hooks/site_text.py) lead to files that are there."""
+    broken = []
+    for page in [REPO / "README.md", *sorted(DOCS.rglob("*.md"))]:
+        for target in RELATIVE_LINK.findall(page.read_text()):
+            if not (page.parent / target).exists():
+                broken.append(f"{page.relative_to(REPO)} → {target}")
+    assert not broken, f"links to files that are not there: {broken}"
