@@ -23,10 +23,12 @@ from fnmatch import fnmatch
 from pathlib import Path
 from typing import Any
 
+from videodrive.agents import AGENTS, display_name
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
-from videodrive.agents import AGENTS, display_name
-from videodrive.bench.tables import Grid, RunData
+from videodrive.bench.store import ResultStore
+from videodrive.bench.tables import Grid, RunData, load_grid
+from videodrive.envs.errors import VideoDriveError
 
 #: config.json fields (dotted, fnmatch patterns) that differ between checkouts and machines without changing what a
 #: run computes: the git revision, the package versions (listed, since they can move floats), the paths of the
@@ -286,10 +288,6 @@ def markdown(c: Comparison) -> str:
 def compare_stores(a: str | Path, b: str | Path, preset: str | None = None) -> Comparison:
     """Load both stores (the learners of ``preset``, see :func:`~videodrive.bench.tables.load_grid`; B with A's
     window) and compare them."""
-    from videodrive.bench.store import ResultStore
-    from videodrive.bench.tables import load_grid
-    from videodrive.envs.errors import VideoDriveError
-
     grid_a = load_grid(ResultStore(a), preset=preset)
     grid_b = load_grid(ResultStore(b), grid_a.window, preset)
     for root, grid in ((a, grid_a), (b, grid_b)):

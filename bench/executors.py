@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -19,9 +20,15 @@ from multiprocessing import connection, get_context
 from multiprocessing.connection import Connection
 from typing import Any
 
+import cv2
+from threadpoolctl import threadpool_limits
+from tqdm import tqdm
+
+from videodrive.bench.run_claim import live_holder, read_holder, remove_claim
 from videodrive.bench.runner import FAILED, RunSpec, execute
 from videodrive.bench.store import ResultStore
 from videodrive.envs.errors import ConfigError
+from videodrive.envs.orphans import die_with_parent
 
 EXECUTORS = ("local", "ray")
 
@@ -58,8 +65,7 @@ def _threads_per_worker(workers: int) -> int:
 def use_threads(threads: int) -> None:
     """Compute on ``threads`` threads: torch's pool and the BLAS numpy calls (acting in numpy, agents/numpy_acting.py),
     so that the workers of a grid share the cores instead of each starting a pool the size of the machine."""
-    import torch
-    from threadpoolctl import threadpool_limits
+    import torch  # deferred: torch's start-up, paid only by a process that trains
 
     torch.set_num_threads(threads)
     threadpool_limits(threads, user_api="blas")
@@ -68,24 +74,13 @@ def use_threads(threads: int) -> None:
 def _init_worker(threads: int) -> None:
     """Bench worker start-up: end with the parent, share the cores (one torch/BLAS/OpenCV pool per worker), and hold
     no semaphore that its death would leak."""
-    from videodrive.envs.orphans import die_with_parent
-
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent stops the workers
     use_threads(threads)
     # tqdm's default lock is a multiprocessing semaphore, which a worker killed with SIGKILL would leak (the
     # resource tracker warns of it at the end); a worker's bars need only a lock of its own threads.
-    import threading
-
-    from tqdm import tqdm
-
     tqdm.set_lock(threading.RLock())
-    try:
-        import cv2
-
-        cv2.setNumThreads(1)
-    except ImportError:  # pragma: no cover - opencv is a dependency
-        pass
+    cv2.setNumThreads(1)
 
 
 def death_reason(exitcode: int | None) -> str:
@@ -107,8 +102,6 @@ def death_reason(exitcode: int | None) -> str:
 def record_dead_worker(spec: RunSpec, store_root: str, pid: int | None, reason: str, final: bool) -> None:
     """Record in the store that the worker ``pid`` running ``spec`` died of ``reason``: its claim, scratch dirs and
     half-written checkpoint go, and the run is failed (``final``: with no retry to come) with the reason."""
-    from videodrive.bench.run_claim import live_holder, read_holder, remove_claim
-
     run = ResultStore(store_root).run(spec.key)
     if pid is not None:
         remove_claim(run.path, pid=pid)
@@ -253,8 +246,6 @@ class LocalExecutor(Executor):
                 task, pid = w.task, w.proc.pid
                 w.stop(kill=not clean)
                 if task is not None:  # stopped mid-run (an error, Ctrl-C): its claim and scratch go; --resume continues it
-                    from videodrive.bench.run_claim import remove_claim
-
                     run = ResultStore(store_root).run(task[0].key)
                     if remove_claim(run.path, pid=pid):
                         run.sweep()

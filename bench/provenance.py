@@ -15,6 +15,12 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import videodrive.envs.perception  # noqa: F401  (registers the built-in backends, whose versions a record is checked against)
+from videodrive.envs.cache import SCHEMA_VERSION
+from videodrive.envs.errors import ConfigError
+from videodrive.envs.perception.base import KINDS, split_spec
+from videodrive.envs.video_env import VideoDriveEnv
+
 #: Where the running package's files are (the checkout's root for an editable install; symlinks resolved).
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
@@ -59,8 +65,6 @@ def git_revision(cwd: str | os.PathLike[str] | None = None) -> str | None:
 def cache_provenance(env: Any) -> dict[str, Any] | None:
     """The perception cache a VideoDrive-v0 env plays (its directory, video hash, tables hash); for a collection of
     clips ``{"clips": {clip name: that record}}``, every clip's; None for any other env (a simulator has no cache)."""
-    from videodrive.envs.video_env import VideoDriveEnv  # deferred here and below: the envs' start-up
-
     base = env.unwrapped
     if not isinstance(base, VideoDriveEnv):
         return None
@@ -118,11 +122,6 @@ def _perception_differences(recorded: Mapping[str, Any] | None, spec: Any) -> li
     """The differences between a recorded perception cache (:func:`cache_provenance`) and this code's backends."""
     if not recorded or not isinstance(recorded.get("perception"), Mapping):
         return []
-    import videodrive.envs.perception  # noqa: F401  (registers the built-in backends)
-    from videodrive.envs.cache import SCHEMA_VERSION
-    from videodrive.envs.errors import ConfigError
-    from videodrive.envs.perception.base import KINDS, split_spec
-
     out = []
     schema = re.search(r"-s(\d+)$", str(recorded.get("cache", "")))
     if schema and int(schema.group(1)) != SCHEMA_VERSION:
@@ -152,9 +151,6 @@ def _perception_differences(recorded: Mapping[str, Any] | None, spec: Any) -> li
 
 def _backend_options(kind: str, spec: Any, name: str | None) -> dict[str, Any]:
     """The options a run's perception spec gave its ``kind`` backend ({} for another backend or a bare name)."""
-    from videodrive.envs.errors import ConfigError
-    from videodrive.envs.perception.base import split_spec
-
     try:
         cls, options = split_spec(kind, spec)
     except ConfigError:  # a spec this code cannot parse gives no options; the version check names the backend

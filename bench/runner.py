@@ -24,9 +24,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from videodrive.agents import load_agent, make_agent
 from videodrive.agents.base import Agent
 from videodrive.bench.env_factory import make_env
+from videodrive.bench.provenance import cache_provenance, git_revision, package_versions
+from videodrive.bench.run_claim import try_claim
 from videodrive.bench.store import DISK_FAULTS, NO_PRESET, ResultStore, Run, RunKey, disk_fault, disk_fault_of
+from videodrive.envs.episode import play_episode
+from videodrive.envs.video_env import VideoDriveEnv
 
 #: Seed offset of the adapters' test episode (a seed no training episode of the run uses as its first).
 TEST_SEED_OFFSET = 1_000_003
@@ -64,8 +69,6 @@ def execute(spec: RunSpec, store_root: str | os.PathLike[str], resume: bool = Tr
     trained (the grid found every run pending, so any other status is another writer's). A full or unwritable
     disk raises :class:`~videodrive.bench.store.StoreWriteError` (one line) instead of recording a failure.
     """
-    from videodrive.bench.run_claim import try_claim
-
     run = ResultStore(store_root).run(spec.key)
     if run.finished:
         return SKIPPED
@@ -118,9 +121,6 @@ def _execute_claimed(spec: RunSpec, run: Run, store_root: str | os.PathLike[str]
 
 
 def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
-    from videodrive.agents import load_agent, make_agent
-    from videodrive.bench.provenance import cache_provenance, git_revision, package_versions
-
     name = spec.key.agent
     env = make_env(spec.env_spec, "train", spec.cache_dir, **spec.env_config)
     try:
@@ -153,9 +153,6 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
 
 def _test_episode(spec: RunSpec, agent: Agent) -> dict[str, Any]:
     """One deterministic episode: the whole video with the fixed initialisation, or an adapter's fixed-seed episode."""
-    from videodrive.envs.episode import play_episode
-    from videodrive.envs.video_env import VideoDriveEnv
-
     env = make_env(spec.env_spec, "test", spec.cache_dir, **spec.env_config)
     try:
         video = env.unwrapped if isinstance(env.unwrapped, VideoDriveEnv) else None
@@ -217,8 +214,7 @@ def seen_ranges(chunks: list[tuple[int, int]], train: list[int]) -> list[list[in
 def env_config(env: gym.Env, given: dict[str, Any]) -> dict[str, Any]:
     """The env's resolved config as the store records it: VideoDrive-v0's and the built-in adapters' full config
     (values that are not JSON as their repr), or the keys the run gave for any other registered env."""
-    from videodrive.envs.highway.adapter import LayoutAdapter
-    from videodrive.envs.video_env import VideoDriveEnv
+    from videodrive.envs.highway.adapter import LayoutAdapter  # deferred: highway-env's start-up (about 1 s)
 
     base = env.unwrapped
     config = base.config if isinstance(base, (VideoDriveEnv, LayoutAdapter)) else given

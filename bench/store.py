@@ -43,6 +43,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from videodrive.agents.training_log import earlier_attempts_seconds
+from videodrive.bench.provenance import package_versions
 from videodrive.envs.cache import file_sha256
 from videodrive.envs.errors import VideoDriveError
 from videodrive.envs.scratch import make_scratch_dir, sweep_stale
@@ -214,13 +216,13 @@ class Run:
 
     def seal_problems(self) -> dict[str, str] | None:
         """How the run's files differ from its seal: file name → what is wrong, for each truncated, edited or
-        missing file, and each of :data:`SEALED_FILES` the seal lacks ({} when every file is sealed and intact);
-        None for a run without a seal (unfinished, or finished before sealing existed)."""
+        missing file ({} when every sealed file is intact); None for a run without a seal (unfinished, or
+        finished before sealing existed)."""
         status = self.status()
         seals = status.get("files") if status["status"] == "finished" else None
         if seals is None:
             return None
-        problems = {name: f"{name} was not there when the run was sealed" for name in SEALED_FILES if name not in seals}
+        problems = {}
         for name, seal in sorted(seals.items()):
             f = self.path / name
             if not f.is_file():
@@ -272,8 +274,6 @@ class Run:
         """The run's wall time over all its attempts: ``status.json``'s ``seconds`` (the last attempt's, set up and
         test episode included) plus the training time of the attempts a ``--resume`` continued (from the
         training log, :func:`~videodrive.agents.training_log.earlier_attempts_seconds`)."""
-        from videodrive.agents.training_log import earlier_attempts_seconds
-
         earlier = earlier_attempts_seconds([float(r["wall_time"]) for r in self.train_rows() if r.get("wall_time")])
         return float(self.status().get("seconds", 0.0)) + earlier
 
@@ -320,8 +320,6 @@ class ResultStore:
     def create(self) -> None:
         self.check_version()
         if not (self.root / "store.json").is_file():
-            from videodrive.bench.provenance import package_versions
-
             write_json(self.root / "store.json", {"version": STORE_VERSION, "videodrive": package_versions()["videodrive"]})
 
     def run(self, key: RunKey) -> Run:

@@ -31,10 +31,11 @@ SMALL = small()
 TABLES = ("table1.md", "table1.csv", "table1.tex", "table2.md", "table2.csv", "table2.tex", "claims.md")
 
 
-def bench(tmp_path: Path, name: str, *args: str) -> tuple[Path, Path]:
+def bench(tmp_path: Path, name: str, *args: str, failed: int = 0) -> tuple[Path, Path]:
+    """``videodrive bench`` into a store and reports of this name; it exits with the count of ``failed`` runs."""
     results, reports = tmp_path / f"results-{name}", tmp_path / f"reports-{name}"
     code = cli.main(["bench", *args, "--results", str(results), "--reports", str(reports), "--no-progress"])
-    assert code == 0
+    assert code == failed
     return results, reports
 
 
@@ -206,7 +207,7 @@ def test_a_crashing_run_is_recorded_and_the_grid_goes_on(tmp_path):
     profile = tmp_path / "crash.toml"
     profile.write_text('envs = ["synthetic:straight-day", "TorcsOval-v0"]\nagents = ["random"]\nseeds = 1\nepisodes = 2\n'
                        'env_config = { w = 64, max_chunks = 2 }\nadapter_config = { "TorcsOval-v0" = { bogus = 1 } }\n')
-    results, reports = bench(tmp_path, "crash", "--profile", str(profile))
+    results, reports = bench(tmp_path, "crash", "--profile", str(profile), failed=1)
     status = {str(r.key): r.status() for r in ResultStore(results).runs()}
     failed = [s for s in status.values() if s["status"] == "failed"]
     assert len(failed) == 1 and "bogus" in failed[0]["error"] and "Traceback" in failed[0]["error"]
@@ -255,12 +256,12 @@ def test_a_learner_run_records_its_preset_config_checkpoint_and_test(tmp_path):
 
 def test_runs_of_two_presets_are_never_pooled(tmp_path, capsys):
     results, _ = bench(tmp_path, "p1", *small("pg-ma", seeds=1, episodes=1))
-    tuned = tmp_path / "reports-tuned"
-    assert cli.main(["bench", *small("pg-ma", seeds=1, episodes=1), "--preset", "tuned", "--resume", "--results",
-                     str(results), "--reports", str(tuned), "--no-progress"]) == 0
-    assert "preset tuned" in (tuned / "table1.md").read_text()
+    lean = tmp_path / "reports-lean"
+    assert cli.main(["bench", *small("pg-ma", seeds=1, episodes=1), "--preset", "lean", "--resume", "--results",
+                     str(results), "--reports", str(lean), "--no-progress"]) == 0
+    assert "preset lean" in (lean / "table1.md").read_text()
     assert cli.main(["report", "--results", str(results), "--reports", str(tmp_path / "r")]) == 2
-    assert "presets ['fast', 'tuned']" in capsys.readouterr().err
+    assert "presets ['fast', 'lean']" in capsys.readouterr().err
     assert cli.main(["report", "--results", str(results), "--reports", str(tmp_path / "r"), "--preset", "fast"]) == 0
     assert "preset fast" in (tmp_path / "r" / "table1.md").read_text()
 

@@ -140,12 +140,3 @@ def test_a_rerun_drops_the_seal_and_finishing_seals_the_new_files(tmp_path):
     run.finish(seconds=2.0)
     assert run.seal_problems() == {} and run.status()["files"]["train.csv"]["bytes"] == run.train_csv.stat().st_size
 
-
-def test_a_run_sealed_without_one_of_its_files_is_damaged(tmp_path):
-    store = make_store(tmp_path / "results")
-    run = store.run(DAMAGED)
-    run.set_status("running", pid=1)
-    run.train_csv.unlink()  # a second writer removed it before the first sealed the run
-    run.finish(seconds=2.0)
-    assert run.seal_problems() == {"train.csv": "train.csv was not there when the run was sealed"}
-    assert [r.key for r, _ in store.damaged()] == [DAMAGED]

@@ -45,19 +45,25 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import gymnasium as gym
 import numpy as np
+from gymnasium.utils.env_checker import check_env as gym_check
+from stable_baselines3.common.env_checker import check_env as sb3_check
 
-from videodrive.envs import lane_steadiness, mdp, video_io
-from videodrive.envs.cache import PerceptionCache
+import videodrive.envs  # noqa: F401  (registers VideoDrive-v0, which check_envs makes)
+from videodrive.envs import lane_steadiness, mdp, synth, video_io
+from videodrive.envs.cache import ROAD_USER_CLASSES, PerceptionCache, default_cache_dir
 from videodrive.envs.config import DEFAULT_AGENT_HEIGHT, DEFAULT_W
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.paths import Found, find_data_dir
 from videodrive.envs.perception import lane_labels, metrics
-from videodrive.envs.perception.base import Backends
+from videodrive.envs.perception.base import Backends, Detections
 from videodrive.envs.perception.lane_ego import extrapolated_ego
 from videodrive.envs.perception.maps import nearest_first
 from videodrive.envs.perception.obstacles import CHECKS, frames_rate, policy_table
-from videodrive.envs.perception.pipeline import build_cache, extrapolated_frames
+from videodrive.envs.perception.overlay import contact_sheet
+from videodrive.envs.perception.pipeline import build_cache, extrapolated_frames, perceive_frames
+from videodrive.envs.perception.report import write_report
 
 W = DEFAULT_W
 #: Ground-truth boxes at least this tall (px at w = 224) count as "near" for recall.
@@ -198,8 +204,6 @@ SYNTHETIC_ONLY_LANES: dict[str, Any] = {"hough, no lane grid": {"name": "hough",
 
 def score_synthetic(scenario: str, models: Models, frames: int, cache_dir: Path, progress: Callable[[str], None]) -> dict[str, Any]:
     """Perceive the first ``frames`` frames of a built-in synthetic clip's mp4 with every backend; score them."""
-    from videodrive.envs import synth
-
     gt = synth.builtin(scenario, w=W, cache_dir=cache_dir)
     video = gt.video_path
     info = video_io.video_info(video)
@@ -363,8 +367,6 @@ def jump_rate(theta: np.ndarray, limit: float = 10.0) -> float:
 
 def raw_detections(videos: list[Path], models: Models, workers: int) -> dict[str, list[Any]]:
     """Every detection of the main detector down to score 0.1, every class, untracked, per clip (for the class-policy table)."""
-    from videodrive.envs.perception.base import Detections
-    from videodrive.envs.perception.pipeline import perceive_frames
 
     spec = {"objects": {"name": "yolo", "model": str(models.main_detector), "classes": "all", "score": 0.1, "track": False}}
     return {
@@ -439,8 +441,6 @@ def still_detections(data: Path, models: Models) -> dict[str, list[dict[str, Any
 
 def stills_sheet(data: Path, models: Models, out: Path) -> Path:
     """A PNG of the udacity stills with the main detector's boxes (at a third of the source size)."""
-    from videodrive.envs.cache import ROAD_USER_CLASSES
-
     det = Backends.build({"objects": {"name": "yolo", "model": str(models.main_detector), "track": False}}, W).objects
     tiles = []
     for img in sorted((data / "images").glob("*.jpg")):
@@ -507,12 +507,6 @@ def time_build(video: Path, config: Mapping[str, Any], workers: int) -> dict[str
 # ------------------------------------------------------------------ env checks
 def check_envs(videos: list[Path], config: Mapping[str, Any], cache_dir: Path) -> dict[str, str]:
     """Make VideoDrive-v0 on each clip with ``config`` and run both env checkers; 'ok' or the error."""
-    import gymnasium as gym
-    from gymnasium.utils.env_checker import check_env as gym_check
-    from stable_baselines3.common.env_checker import check_env as sb3_check
-
-    import videodrive.envs  # noqa: F401  (registers the id)
-
     out = {}
     for v in videos:
         try:
@@ -543,14 +537,11 @@ def run_evaluation(
     scenarios: tuple[str, ...] = ("straight-day", "curved-day", "curved-night"),
     detector: str | os.PathLike[str] | None = None,
 ) -> Path:
-    """Run every measurement and write the report (and its figures beside it, in ``perception/``).
+    """Run every measurement and write the report (and its figures beside it, in ``perception/``), one function per
+    part of the report, in its order.
 
     ``detector``: a YOLO-style ONNX file to evaluate as the real stack's detector instead of YOLO-Fastest-320.
     """
-    from videodrive.envs.cache import default_cache_dir
-    from videodrive.envs.perception.overlay import contact_sheet
-    from videodrive.envs.perception.report import write_report
-
     say = (lambda m: print(m, flush=True)) if progress else (lambda m: None)
     found = data if isinstance(data, Found) else find_data_dir(data)
     data = found.path
@@ -564,67 +555,21 @@ def run_evaluation(
 
     say("synthetic clips ...")
     results["synthetic"] = {sc: score_synthetic(sc, models, frames, root, say) for sc in scenarios}
-
     say("real clips ...")
     videos = sorted((data / "videos").glob("*.mp4"))
-    real: dict[str, Any] = {}
-    caches: dict[tuple[str, str], PerceptionCache] = {}
-    for v in videos:
-        real[v.name] = {}
-        for name, spec in models.lane_specs().items():
-            say(f"  {v.name}: {name}")
-            cache = build_cache(v, real_config(models, spec), w=W, cache_dir=root, workers=workers)
-            caches[(v.name, name)] = cache
-            real[v.name][name] = clip_lane_stats(cache)
+    real, caches = _real_clip_results(videos, models, root, workers, say)
     best = max(models.lane_specs(), key=lambda n: (np.mean([real[v.name][n]["both_rate"] for v in videos]), n == "hough"))
     results["best_lanes"] = best
     results["real"] = {v: {n: {k: x for k, x in s.items() if k not in ("theta", "theta_modes")} for n, s in d.items()} for v, d in real.items()}
-
-    desert = next((v for v in videos if v.stem == "desert"), None)
-    if desert is not None:
-        shift = scenery_shifts(desert)
-        results["desert_bends"] = {n: bend_agreement(real[desert.name][n]["theta"], shift) for n in models.lane_specs()}
-        results["desert_bends_modes"] = {m: bend_agreement(t, shift) for m, t in real[desert.name][best]["theta_modes"].items()}
-        theta_plot({n: real[desert.name][n]["theta"] for n in models.lane_specs()}, shift, figures / "desert_theta.png",
-                   "desert.mp4: θ_lane per lane backend, and the turn read from the scenery")
-    results["near_cars"] = {v.name: near_car_frames(caches[(v.name, best)]) for v in videos}
-    results["obstacles"] = {
-        v.name: {"what": CHECKS[v.stem][0], "rate": frames_rate(
-            [cache.boxes(i)[:2] for cache in [caches[(v.name, best)]] for i in range(cache.n_frames)], CHECKS[v.stem][1], W
-        )}
-        for v in videos if v.stem in CHECKS
-    }
-    if models.main_detector is not None:
-        say("class policies ...")
-        results["policies"] = policy_table(raw_detections(videos, models, workers), POLICY_SCORES, W)
-    results["stills"] = still_detections(data, models)
-    if models.main_detector is not None and any((data / "images").glob("*.jpg")):
-        stills_sheet(data, models, figures / "udacity_stills.png")
-
+    results.update(_desert_bend_results(videos, real, models, best, figures))
+    results.update(_detection_results(videos, {v.name: caches[(v.name, best)] for v in videos}, data, models, workers,
+                                      figures, say))
     say("labelled stills ...")
     results["labelled"] = [score_labelled(f, models.lane_specs(), root, figures) for f in lane_labels.label_folders(data)]
-
     say("contact sheets ...")
-    for v in videos:
-        contact_sheet(caches[(v.name, best)], figures / f"{v.stem}.png",
-                      title=f"{v.name}: {models.main_name} + {best} lanes + ground-plane depth")
-    for sc in scenarios:
-        from videodrive.envs import synth
-
-        gt = synth.builtin(sc, w=W, cache_dir=root)
-        cache = build_cache(gt.video_path, real_config(models, models.lane_specs()[best]), w=W, cache_dir=root, workers=workers)
-        contact_sheet(cache, figures / f"synthetic-{sc}.png", frames=8,
-                      title=f"synthetic {sc} (perceived, not ground truth): {models.main_name} + {best} + ground-plane")
-
+    _contact_sheets(videos, caches, scenarios, models, best, root, workers, figures)
     say("speed ...")
-    swr = next((v for v in videos if v.stem == "solidWhiteRight"), videos[0])
-    speed = {}
-    for n in (1, 2):
-        speed[f"{models.main_name} + hough + ground-plane, {n} worker(s)"] = time_build(swr, real_config(models, "hough"), n)
-    if models.twinlitenet is not None:
-        speed[f"{models.main_name} + twinlitenet + ground-plane, 2 worker(s)"] = time_build(swr, real_config(models, models.lane_specs()["twinlitenet"]), 2)
-    results["speed"] = {"video": swr.name, "runs": speed}
-
+    results["speed"] = _speed_results(videos, models)
     say("env checks ...")
     results["env_checks"] = check_envs(videos, real_config(models, models.lane_specs()[best]), root)
 
@@ -633,3 +578,78 @@ def run_evaluation(
     (figures / "results.json").write_text(json.dumps(results, indent=1, default=float))
     write_report(results, report)
     return report
+
+
+def _real_clip_results(videos: list[Path], models: Models, root: Path, workers: int, say: Callable[[str], None],
+                       ) -> tuple[dict[str, dict[str, Any]], dict[tuple[str, str], PerceptionCache]]:
+    """Every real clip perceived with each lane backend: its lane statistics by clip and backend, and the caches."""
+    real: dict[str, dict[str, Any]] = {}
+    caches: dict[tuple[str, str], PerceptionCache] = {}
+    for v in videos:
+        real[v.name] = {}
+        for name, spec in models.lane_specs().items():
+            say(f"  {v.name}: {name}")
+            cache = build_cache(v, real_config(models, spec), w=W, cache_dir=root, workers=workers)
+            caches[(v.name, name)] = cache
+            real[v.name][name] = clip_lane_stats(cache)
+    return real, caches
+
+
+def _desert_bend_results(videos: list[Path], real: dict[str, dict[str, Any]], models: Models, best: str,
+                         figures: Path) -> dict[str, Any]:
+    """Whether θ_lane follows desert.mp4's bends, read from the scenery's motion, with its figure (none without
+    that clip)."""
+    desert = next((v for v in videos if v.stem == "desert"), None)
+    if desert is None:
+        return {}
+    shift = scenery_shifts(desert)
+    theta_plot({n: real[desert.name][n]["theta"] for n in models.lane_specs()}, shift, figures / "desert_theta.png",
+               "desert.mp4: θ_lane per lane backend, and the turn read from the scenery")
+    return {"desert_bends": {n: bend_agreement(real[desert.name][n]["theta"], shift) for n in models.lane_specs()},
+            "desert_bends_modes": {m: bend_agreement(t, shift) for m, t in real[desert.name][best]["theta_modes"].items()}}
+
+
+def _detection_results(videos: list[Path], caches: dict[str, PerceptionCache], data: Path, models: Models, workers: int,
+                       figures: Path, say: Callable[[str], None]) -> dict[str, Any]:
+    """Detections on the real clips (``caches``: each clip's cache with the best lanes): near obstacles, the obstacle
+    that is there, the class-policy table, and the stills with their sheet."""
+    out: dict[str, Any] = {"near_cars": {v.name: near_car_frames(caches[v.name]) for v in videos}}
+    out["obstacles"] = {
+        v.name: {"what": CHECKS[v.stem][0], "rate": frames_rate(
+            [caches[v.name].boxes(i)[:2] for i in range(caches[v.name].n_frames)], CHECKS[v.stem][1], W
+        )}
+        for v in videos if v.stem in CHECKS
+    }
+    if models.main_detector is not None:
+        say("class policies ...")
+        out["policies"] = policy_table(raw_detections(videos, models, workers), POLICY_SCORES, W)
+    out["stills"] = still_detections(data, models)
+    if models.main_detector is not None and any((data / "images").glob("*.jpg")):
+        stills_sheet(data, models, figures / "udacity_stills.png")
+    return out
+
+
+def _contact_sheets(videos: list[Path], caches: dict[tuple[str, str], PerceptionCache], scenarios: tuple[str, ...],
+                    models: Models, best: str, root: Path, workers: int, figures: Path) -> None:
+    """A contact sheet of each real clip as the real stack perceives it, and of each synthetic clip perceived
+    (not its ground truth)."""
+    for v in videos:
+        contact_sheet(caches[(v.name, best)], figures / f"{v.stem}.png",
+                      title=f"{v.name}: {models.main_name} + {best} lanes + ground-plane depth")
+    for sc in scenarios:
+        gt = synth.builtin(sc, w=W, cache_dir=root)
+        cache = build_cache(gt.video_path, real_config(models, models.lane_specs()[best]), w=W, cache_dir=root, workers=workers)
+        contact_sheet(cache, figures / f"synthetic-{sc}.png", frames=8,
+                      title=f"synthetic {sc} (perceived, not ground truth): {models.main_name} + {best} + ground-plane")
+
+
+def _speed_results(videos: list[Path], models: Models) -> dict[str, Any]:
+    """Perception's speed end to end on solidWhiteRight.mp4 (else the first clip): the real stack on 1 and 2
+    workers, and with TwinLiteNet's lanes when it is there."""
+    swr = next((v for v in videos if v.stem == "solidWhiteRight"), videos[0])
+    speed = {}
+    for n in (1, 2):
+        speed[f"{models.main_name} + hough + ground-plane, {n} worker(s)"] = time_build(swr, real_config(models, "hough"), n)
+    if models.twinlitenet is not None:
+        speed[f"{models.main_name} + twinlitenet + ground-plane, 2 worker(s)"] = time_build(swr, real_config(models, models.lane_specs()["twinlitenet"]), 2)
+    return {"video": swr.name, "runs": speed}
