@@ -8,12 +8,13 @@ author's and is left as it is::
     … written by the tool from a store of the default profile …
     <!-- /videodrive report: default -->
 
-A block holds the store's facts (profile, preset, seeds, episodes, runs, run time and, where the store logged its
-slices, the machine's speed on their days), its main table in compact form
-(mean ± std, one decimal; the full tables with the IQM intervals are in the reports folder), the test episodes' route
-completion and driving score (mean over seeds, two decimals) and the verdicts of each claim, on the reward and on the
-driving score. The main table is Table 3 for a store whose collections hold a clip out (the ``generalise`` profile),
-else Table 1.
+A block is compact, since the README is read in minutes and the reports folder holds the rest: the store's facts
+(profile, preset, seeds, episodes, runs, run-seconds and, where the store logged its slices, the machine's speed at
+their start; no days, which the store's own README and ``bench.md`` give), the wall time that its run-seconds
+estimate on 2 and on 8 workers, its main table (mean ± std, one decimal; the full tables with the IQM intervals are in
+the reports folder), links to the driving tables (the test episodes' route completion and driving score) and the
+other reports, and the verdicts of each claim, on the reward and on the driving score. The main table is
+Table 3 for a store whose collections hold a clip out (the ``generalise`` profile), else Table 1.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from pathlib import Path
 from videodrive.agents import display_name
 from videodrive.bench import driving_tables, stats
 from videodrive.bench.env_specs import env_label
-from videodrive.bench.slices import machine_speed_summary
+from videodrive.bench.machine_speed import REFERENCE_ENV
+from videodrive.bench.slices import speed_of
 from videodrive.bench.store import write_atomically
 from videodrive.bench.claims import claims
 from videodrive.bench.tables import (MISSING, Grid, generalisation_envs, per_seed_unseen_clip, table3_rows,
@@ -46,10 +48,18 @@ def mean_std(runs: list[list[float]], window: int) -> str:
     return " ± ".join(f"{0.0 if abs(x) < 0.05 else x:.1f}" for x in stats.pooled_mean_std(runs, window))
 
 
+#: The worker counts whose wall time the block estimates from the store's run-seconds.
+ESTIMATED_WORKERS = (2, 8)
+
+
+def link(reports: str, name: str, text: str | None = None) -> str:
+    """A markdown link to ``reports/name``, its text the file's name (or ``text``)."""
+    return f"[{text or f'`{name}`'}]({reports}/{name})"
+
+
 def table1_lines(grid: Grid, reports: str) -> list[str]:
-    lines = [f"Table 1 (training reward over the last {grid.window} episodes, mean ± std of the pooled episodes of "
-             f"every seed; [`{reports}/table1.md`]({reports}/table1.md) adds the IQM over seeds with its 95 % "
-             "bootstrap interval):", "",
+    lines = [f"**Table 1**, training reward over the last {grid.window} episodes, mean ± std "
+             f"({link(reports, 'table1.md')}: the IQM over seeds, its 95 % interval):", "",
              "| env | " + " | ".join(display_name(a) for a in grid.agents) + " |",
              "|---" * (len(grid.agents) + 1) + "|"]
     for env in grid.envs:
@@ -62,9 +72,8 @@ def table1_lines(grid: Grid, reports: str) -> list[str]:
 
 
 def table3_lines(grid: Grid, reports: str) -> list[str]:
-    lines = ["Table 3 (test reward per 100 frames of the held-out clip, mean ± std over seeds; "
-             f"[`{reports}/table3.md`]({reports}/table3.md) adds the IQM over seeds with its 95 % bootstrap "
-             "interval):", "",
+    lines = ["**Table 3**, test reward per 100 frames of the held-out clip, mean ± std over seeds "
+             f"({link(reports, 'table3.md')}: the IQM, its 95 % interval):", "",
              "| held-out clip | frames | " + " | ".join(display_name(a) for a in grid.agents) + " |",
              "|---" * (len(grid.agents) + 2) + "|"]
     for env, name in table3_rows(grid).items():
@@ -79,20 +88,22 @@ def table3_lines(grid: Grid, reports: str) -> list[str]:
 
 def driving_lines(grid: Grid, reports: str) -> list[str]:
     """The test episodes' route completion / driving score, mean over seeds (``0.40 / 0.31``; — where the store
-    cannot give one), or one line saying that no test episode of the store has them."""
+    cannot give one), or one line saying that no test episode of the store has them. A store with held-out clips
+    names each row by its held-out clip, as Table 3 does."""
     cells = {(env, agent): driving_tables.driving_cell(grid, env, agent) for env in grid.envs for agent in grid.agents}
-    link = f"[`{reports}/driving_test.md`]({reports}/driving_test.md)"
+    test_link = link(reports, "driving_test.md")
     if all(c is None or c.empty for c in cells.values()):
-        return [f"Test route completion and driving score ({link}): {MISSING}, {driving_tables.NO_TEST_METRICS}."]
+        return [f"Test route completion and driving score ({test_link}): {MISSING}, {driving_tables.NO_TEST_METRICS}."]
     pair = lambda c: " / ".join(MISSING if m.mean is None else f"{m.mean:.2f}"  # noqa: E731
                                 for m in (c.route_completion, c.driving_score))
-    lines = [f"Test route completion / driving score (the share of the road ahead the test episode covered / its "
-             f"driving score in [0, 1], mean over seeds; {link} adds the spread, speed and infractions):", "",
-             "| env | " + " | ".join(display_name(a) for a in grid.agents) + " |",
+    held_out = table3_rows(grid) if generalisation_envs(grid) else {}
+    lines = [f"**Test drive**, route completion / driving score in [0, 1], mean over seeds ({test_link} adds the "
+             f"spread, speed and infractions; {link(reports, 'driving_train.md')} the training episodes'):", "",
+             f"| {'held-out clip' if held_out else 'env'} | " + " | ".join(display_name(a) for a in grid.agents) + " |",
              "|---" * (len(grid.agents) + 1) + "|"]
     for env in grid.envs:
         row = [MISSING if (c := cells[env, agent]) is None or c.empty else pair(c) for agent in grid.agents]
-        lines.append(f"| {env_label(env)} | " + " | ".join(row) + " |")
+        lines.append(f"| {held_out.get(env) or env_label(env)} | " + " | ".join(row) + " |")
     return lines
 
 
@@ -102,20 +113,40 @@ def claim_line(v) -> str:
     return f"- {v.claim}: **{v.verdict}** on {v.basis}{driving}"
 
 
-def results_block(grid: Grid, reports: str) -> str:
-    """The block's text (without the markers): the store's facts, its main table compact, the test driving numbers,
-    the claims' verdicts; links point into ``reports`` (the reports folder as the README sees it)."""
+def hours(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h"
+
+
+def facts_line(grid: Grid) -> str:
+    """The store's facts in one line: what it ran, how long its runs took, the machine's speed at the slices' start
+    (no days: the store's README and ``bench.md`` give them), and the wall time those run-seconds estimate on
+    :data:`ESTIMATED_WORKERS` workers (their sum / N + the slowest run)."""
     f = grid.facts()
-    machine = f"; {speeds}" if (speeds := machine_speed_summary(grid.slices)) else ""
     episodes = sorted({int(r.config["episodes"]) for r in grid.runs if r.config.get("episodes") is not None})
-    lines = [f"*Written by `videodrive report` from the result store: profile {', '.join(f['profiles'])}, preset "
-             f"{', '.join(f['presets']) or '—'}, seeds {f['seeds']}, {'/'.join(map(str, episodes)) or '?'} training "
-             f"episodes per run; {f['finished']} of {f['runs']} runs finished, {f['failed']} failed; "
-             f"{f['wall_s'] / 3600:.2f} h summed over the runs{machine}.*", ""]
+    speeds = [v for s in grid.slices if (v := speed_of(s, "speed_start")) is not None]
+    values = (f"{min(speeds):.1f}" if len(set(f"{v:.1f}" for v in speeds)) == 1
+              else f"{min(speeds):.1f}–{max(speeds):.1f}") if speeds else ""
+    machine = (f"; the machine at its slices' start: {REFERENCE_ENV}, random actions, {values} steps/s"
+               if speeds else "")
+    slowest = max((r.seconds for r in grid.runs), default=0.0)
+    estimate = ", ".join(f"≈ {hours(f['wall_s'] / n + slowest)} on {n}" for n in ESTIMATED_WORKERS)
+    return (f"*By `videodrive report` from the store: profile {', '.join(f['profiles'])}, preset "
+            f"{', '.join(f['presets']) or '—'}, seeds {f['seeds']}, {'/'.join(map(str, episodes)) or '?'} training "
+            f"episodes a run; {f['finished']} of {f['runs']} runs finished, {f['failed']} failed; "
+            f"{hours(f['wall_s'])} summed over the runs{machine}. Wall time estimated from the run-seconds "
+            f"(sum / N + the slowest run, {hours(slowest)}): {estimate} workers.*")
+
+
+def results_block(grid: Grid, reports: str) -> str:
+    """The block's text (without the markers): the store's facts, its main table compact, links to the test and
+    training episodes' driving tables and the other reports, the claims' verdicts; links point into ``reports`` (the
+    reports folder as the README sees it). :func:`driving_lines` is the driving table in the same compact form, for
+    a page that quotes it; the block links it instead, to stay short."""
+    lines = [facts_line(grid), ""]
     lines += table3_lines(grid, reports) if generalisation_envs(grid) else table1_lines(grid, reports)
-    lines += [""] + driving_lines(grid, reports)
-    lines += ["", f"The claims on this store ([`{reports}/claims.md`]({reports}/claims.md) has each test and its "
-              "p-values):", ""]
+    lines += ["", f"Driving: {link(reports, 'driving_test.md')} (test route completion, driving score), "
+              f"{link(reports, 'driving_train.md')}; also {link(reports, 'table2.md')}, "
+              f"{link(reports, 'index.html', 'the page')}. Claims ({link(reports, 'claims.md')}):", ""]
     lines += [claim_line(v) for v in claims(grid)]
     return "\n".join(lines)
 

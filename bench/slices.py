@@ -67,7 +67,8 @@ def speed_of(record: dict[str, Any], which: str) -> float | None:
 
 def machine_speed_summary(slices: Sequence[dict[str, Any]]) -> str | None:
     """``N slice(s) logged, DAY to DAY, the machine at their start: highway-fast-v0 with random actions at A–B
-    steps/s``: the run facts' line on the machine (the README's block, the report page); None without readings."""
+    steps/s``: the run facts' line on the machine (the report page; the README's block states the range alone,
+    ``bench/readme.py``); None without readings."""
     speeds = [v for s in slices if (v := speed_of(s, "speed_start")) is not None]
     if not speeds:
         return None

@@ -14,7 +14,7 @@ import pytest
 from videodrive.bench import driving_tables as dt
 from videodrive.bench import stats
 from videodrive.bench.html_report import claim_views, driving_views, write_html_report
-from videodrive.bench.readme import results_block
+from videodrive.bench.readme import driving_lines, results_block
 from videodrive.bench.store import NO_PRESET, ResultStore, RunKey
 from videodrive.bench.claims import claims, route_verdict, write_claims
 from videodrive.bench.reports import write_summary
@@ -297,12 +297,14 @@ def test_the_page_marks_the_best_driving_score_and_captions_the_replays(grid, tm
     assert "Intelligent (intelligent agent): route completion 1.00 ± 0.00, driving score 0.80 ± 0.00 over 5 seed(s)" in html
 
 
-def test_the_readme_block_quotes_route_completion_and_driving_score(grid):
-    block = results_block(grid, "reports")
-    row = next(line for line in block.splitlines() if line.startswith(f"| {VIDEO} |") and " / " in line)
+def test_the_readme_block_links_the_driving_tables_and_quotes_the_driving_verdicts(grid):
+    """The README's block links the driving tables (it quotes Table 1 and the claims, to stay short);
+    driving_lines, the same table compact, gives route completion / driving score cell by cell."""
+    row = next(line for line in driving_lines(grid, "reports") if line.startswith(f"| {VIDEO} |") and " / " in line)
     cells = [c.strip() for c in row.strip("|").split("|")][1:]
     assert cells[:5] == ["0.40 / 0.18", "0.50 / 0.40", "0.30 / —", "—", "1.00 / 0.80"]
-    assert "](reports/driving_test.md)" in block
+    block = results_block(grid, "reports")
+    assert "](reports/driving_test.md)" in block and "](reports/driving_train.md)" in block
     # PG-MA's reward equals PG-SA's, but it drives better in training
     assert ("- Multi-agent learns faster and better than single-agent, for PG and for A2C: **inconclusive** on the "
             "reward, **reproduced** on the driving score") in block

@@ -76,7 +76,11 @@ def test_each_bench_logs_its_slice_with_the_machine_speed_at_its_start_and_end(t
     summary = machine_speed_summary(grid.slices)
     assert summary == (f"2 slice(s) logged, {first['started'][:10]}, the machine at their start: highway-fast-v0 "
                        f"with random actions at {start:.1f} steps/s")
-    assert f"summed over the runs; {summary}.*" in results_block(grid, "reports")
+    # the README's block states the speed at the slices' start, without the day (the store's README and bench.md
+    # give the days)
+    facts = results_block(grid, "reports").split("\n")[0]
+    assert f"the machine at its slices' start: highway-fast-v0, random actions, {start:.1f} steps/s" in facts
+    assert first["started"][:10] not in facts
     assert ("machine speed", summary) in run_facts(grid, store)
 
 
