@@ -22,16 +22,20 @@ install: $(VENV)/.installed
 # `make bench` trains into its own store under .cache/ (resumed when interrupted; `make clean` removes it) and
 # writes its reports beside that store, never over the committed reports/; `make report` alone regenerates
 # reports/ from the committed store of the run behind them (results/default).
-BENCH_RESULTS ?= .cache/bench/default
+BENCH_PROFILE ?= default
+BENCH_RESULTS ?= .cache/bench/$(BENCH_PROFILE)
 BENCH_REPORTS ?= $(BENCH_RESULTS)-reports
+# More arguments for `videodrive bench` (e.g. BENCH_ARGS="--envs desert --seeds 2").
+BENCH_ARGS ?=
 RESULTS ?= results/default
 # Runs at a time: auto = the usable cores at 1 thread a run, capped by the memory the grid's agents need.
 WORKERS ?= auto
 
 ## bench: the default profile (real clips when the data folder is there, else the embedded synthetic clips, and
-## both highway adapters); resumes an interrupted run; writes its reports to $(BENCH_REPORTS)
+## both highway adapters); resumes an interrupted run; writes its reports to $(BENCH_REPORTS). BENCH_PROFILE names
+## another profile (its store: .cache/bench/<profile>), BENCH_ARGS adds arguments
 bench: install
-	$(BIN)/videodrive bench --profile default --workers $(WORKERS) --resume --results $(BENCH_RESULTS) --reports $(BENCH_REPORTS)
+	$(BIN)/videodrive bench --profile $(BENCH_PROFILE) --workers $(WORKERS) --resume --results $(BENCH_RESULTS) --reports $(BENCH_REPORTS) $(BENCH_ARGS)
 	@echo "make bench: the reports of this run are in $(BENCH_REPORTS); compare it with the committed run:" \
 		"$(BIN)/videodrive report --compare $(RESULTS) $(BENCH_RESULTS)"
 
