@@ -38,7 +38,8 @@ EXPECTED = ("git", "versions.*", "env_spec", "env_config.cache_dir", "*.model", 
 #: one side and this value on the other is no difference (it is how the code reads such a record, too).
 ADDED_LATER: dict[str, Any] = {"agent_config.channels_last": False, "profile.agent_options": {},
                                 "agent_config.network.conv_stride": 1, "agent_config.network.max_pool": True,
-                                "device": "cpu", "env_config.reward": "paper", "env_config.lane_edges": "raw"}
+                                "device": "cpu", "env_config.reward": "paper", "env_config.lane_edges": "raw",
+                                "env_config.lane_centre": "nearest"}
 #: Verdicts of a cell that do not make the stores disagree.
 AGREEING = ("identical", "agree", "untestable")
 ABSENT = "(absent)"

@@ -17,6 +17,7 @@ from videodrive.envs.config_rules import (
 )
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.lane_steadiness import LANE_EDGES
+from videodrive.envs.mdp import LANE_CENTRES
 from videodrive.envs.mdp import REWARDS as REWARD_FUNCTIONS
 
 #: Every key VideoDrive-v0 understands, its default, and what it means.
@@ -27,6 +28,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "agent_height": 40.0,  # H1, px; the agent's centre row is w − H1/2 − 1
     # lane edges at the agent row (docs/design.md#lane-edges)
     "lane_edges": "raw",  # "raw": each frame's lane extremes as perceived (the paper's); "steady": held so that one frame cannot switch the ego pair
+    # the lane centre l′ of the reward's centring term (docs/design.md#lane-centre)
+    "lane_centre": "nearest",  # "nearest": the nearest lines left and right of the agent (the paper's); "ego": the middle of l_lane and r_lane
     # actions (paper §4.1)
     "f_max": 5,  # largest speed: frames advanced per step
     # motion (paper §6.1, docs/design.md#motion)
@@ -96,6 +99,7 @@ def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "motion": one_of(MOTIONS),
         "reward": one_of(REWARDS),
         "lane_edges": one_of(LANE_EDGES),
+        "lane_centre": one_of(LANE_CENTRES),
         "mode": one_of(MODES),
         **{key: non_negative() for key in ("alpha", "beta", "mu", "nu", "delta", "pixels_per_frame")},
         "threshold": unit_interval(),

@@ -143,6 +143,22 @@ def lane_centre(sorted_xs: Sequence[float], x: float, w: float) -> float:
     return 0.5 * (left + right)
 
 
+def ego_lane_centre(l_lane: float, r_lane: float) -> float:
+    """l′ of the lane reward with ``lane_centre="ego"``: the middle of the lane edges, (l_lane + r_lane)/2.
+
+    The edges are those the off-road rule keeps the agent between, so the centring term pulls an agent that has
+    left the ego lane back into it, where :func:`lane_centre` would centre it in the space between the outermost
+    line and the fallback beyond it.
+
+    See ``docs/design.md#lane-centre``.
+    """
+    return 0.5 * (l_lane + r_lane)
+
+
+#: The ways of forming l′ (``lane_centre``): the paper's nearest lines around the agent, or the ego lane's middle.
+LANE_CENTRES = ("nearest", "ego")
+
+
 # ---------------------------------------------------------------------- collision
 
 

@@ -150,7 +150,7 @@ class VideoDriveEnv(gym.Env):
         self._episode_span = (start, start + 1)
         self._tally = driving.DrivingTally()
         self._m = self._intersection(self._x, start, theta)
-        info = self._info(self._m, self._m, None, mdp.lane_centre(self._lanes.xs[start], self._x, self.w))
+        info = self._info(self._m, self._m, None, self._lane_centre(start, self._x))
         return self._observation(), info
 
     def step(self, action):
@@ -169,7 +169,7 @@ class VideoDriveEnv(gym.Env):
         x_new = self._move(self._x, i_new - i, theta_new, self._theta_lane[i], c["pixels_per_frame"])
         x_new = min(max(x_new, 0.0), self.w - 1.0)
         m_new = self._intersection(x_new, i_new, theta_new)
-        l_prime = mdp.lane_centre(self._lanes.xs[i_new], x_new, self.w)
+        l_prime = self._lane_centre(i_new, x_new)
         lane_r = mdp.lane_reward(theta_new, self._theta_lane[i_new], l_prime, x_new, self.w, self._weights)
         self._rest = self._rest + 1 if f_new == 0 else 0
         reason = mdp.termination_reason(
@@ -191,6 +191,12 @@ class VideoDriveEnv(gym.Env):
         if self._done:
             info[driving.INFO_KEY] = self._tally.metrics(last - self._episode_span[0], self._reference_speed, reason).as_dict()
         return self._observation(), reward, terminated, truncated, info
+
+    def _lane_centre(self, i: int, x: float) -> float:
+        """l′ of frame ``i`` for an agent at ``x``, as ``lane_centre`` forms it (docs/design.md#lane-centre)."""
+        if self.config["lane_centre"] == "ego":
+            return mdp.ego_lane_centre(self._left[i], self._right[i])
+        return mdp.lane_centre(self._lanes.xs[i], x, self.w)
 
     def render(self):
         if self.render_mode != "rgb_array":
