@@ -14,7 +14,9 @@ report only to describe how the store was made.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import fcntl
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +24,8 @@ from videodrive.bench.machine_speed import REFERENCE_ENV, SpeedReading, utc_now
 from videodrive.bench.store import read_json, write_json
 
 SLICE_LOG = "slices.json"
+#: The lock file beside the log: two ``videodrive bench`` on one store update the log one after the other.
+SLICE_LOCK = ".slices.lock"
 
 
 def read_slices(root: str | Path) -> list[dict[str, Any]]:
@@ -34,29 +38,36 @@ def _write(root: Path, slices: Sequence[dict[str, Any]]) -> None:
     write_json(root / SLICE_LOG, {"slices": list(slices)})
 
 
+@contextmanager
+def _updating(root: Path) -> Iterator[list[dict[str, Any]]]:
+    """The log's records, to change in place, written back on leaving; the store's slice lock is held throughout
+    (an exclusive ``flock``), so that two processes updating the log at once lose neither's record."""
+    with open(root / SLICE_LOCK, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        slices = read_slices(root)
+        yield slices
+        _write(root, slices)
+
+
 def begin_slice(root: str | Path, *, profile: str, executor: str, workers: int, runs: int, todo: int,
                 revision: str | None, reading: SpeedReading | None) -> int:
     """Append the record of a slice that starts now, or with its machine-speed ``reading`` when it has one (``runs``
     in its grid, ``todo`` of them not finished yet); returns its index for :func:`end_slice`."""
-    root = Path(root)
-    slices = read_slices(root)
-    slices.append({"started": reading.at if reading is not None else utc_now(), "ended": None, "revision": revision,
-                   "profile": profile, "executor": executor, "workers": workers, "runs": runs, "todo": todo,
-                   "ran": None, "failed": None,
-                   "speed_start": None if reading is None else reading.to_dict(), "speed_end": None})
-    _write(root, slices)
-    return len(slices) - 1
+    with _updating(Path(root)) as slices:
+        slices.append({"started": reading.at if reading is not None else utc_now(), "ended": None, "revision": revision,
+                       "profile": profile, "executor": executor, "workers": workers, "runs": runs, "todo": todo,
+                       "ran": None, "failed": None,
+                       "speed_start": None if reading is None else reading.to_dict(), "speed_end": None})
+        return len(slices) - 1
 
 
 def end_slice(root: str | Path, index: int, *, ran: int, failed: int, reading: SpeedReading | None,
               interrupted: bool = False) -> None:
     """Complete slice ``index``'s record: it ended now, having run ``ran`` runs to their end, ``failed`` of them
     failed; ``interrupted`` when it stopped before its last run (Ctrl-C, SIGTERM)."""
-    root = Path(root)
-    slices = read_slices(root)
-    slices[index].update({"ended": utc_now(), "ran": ran, "failed": failed, "interrupted": interrupted,
-                          "speed_end": None if reading is None else reading.to_dict()})
-    _write(root, slices)
+    with _updating(Path(root)) as slices:
+        slices[index].update({"ended": utc_now(), "ran": ran, "failed": failed, "interrupted": interrupted,
+                              "speed_end": None if reading is None else reading.to_dict()})
 
 
 def speed_of(record: dict[str, Any], which: str) -> float | None:

@@ -4,6 +4,8 @@ and how the report states it (bench.md, the README's block, the report page)."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from datetime import datetime
 from pathlib import Path
 
@@ -140,3 +142,16 @@ def test_a_slice_stopped_by_ctrl_c_is_ended_with_the_runs_it_finished(tmp_path, 
     assert (record["todo"], record["ran"], record["failed"], record["interrupted"]) == (3, 1, 0, True)
     assert record["ended"] is not None and record["speed_start"] is not None and record["speed_end"] is None
     assert "| 1 (0), interrupted of 3 |" in "\n".join(slice_lines([record]))
+
+
+
+#: One process logging 40 slices into the store given as its argument.
+LOG_40_SLICES = ("import sys\nfrom videodrive.bench.slices import begin_slice\nfor _ in range(40):\n"
+                 "    begin_slice(sys.argv[1], profile='p', executor='local', workers=1, runs=1, todo=1, revision=None,"
+                 " reading=None)\n")
+
+
+def test_two_processes_logging_slices_at_once_lose_no_record(tmp_path):
+    procs = [subprocess.Popen([sys.executable, "-c", LOG_40_SLICES, str(tmp_path)]) for _ in range(2)]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    assert len(read_slices(tmp_path)) == 80
