@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+
+#: How far a training episode runs (``train_episode``): to its chunk's end (the paper's), or on through the
+#: training chunks that follow its chunk (:func:`training_run_stop`).
+TRAIN_EPISODES = ("chunk", "run")
 
 
 def make_chunks(n_frames: int, size: int, stride: int, max_chunks: int | None = None) -> list[tuple[int, int]]:
@@ -32,3 +38,18 @@ def split_chunks(n_chunks: int, test_fraction: float, seed: int) -> tuple[list[i
     test = sorted(int(i) for i in order[:n_test])
     train = sorted(int(i) for i in order[n_test:])
     return train, test
+
+
+def training_run_stop(chunks: Sequence[tuple[int, int]], clip_of: Sequence[int], train: Sequence[int], k: int) -> int:
+    """Where a training episode started in chunk ``k`` stops with ``train_episode="run"``: the end of the run of
+    training chunks that begins with ``k`` — the chunks after it, of the same clip, each a training chunk that
+    starts no later than the one before ends — so the episode plays on to the first test chunk or the clip's end.
+
+    See ``docs/design.md#chunks``.
+    """
+    training = set(train)
+    last = k
+    while (last + 1 < len(chunks) and last + 1 in training and clip_of[last + 1] == clip_of[k]
+           and chunks[last + 1][0] <= chunks[last][1]):
+        last += 1
+    return chunks[last][1]

@@ -15,6 +15,7 @@ from typing import Any
 from videodrive.envs.config_rules import (
     Rule, check, integer, mapping_of, non_negative, number, of_type, one_of, optional, sequence_of, unit_interval,
 )
+from videodrive.envs.chunks import TRAIN_EPISODES
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.lane_steadiness import LANE_EDGES
 from videodrive.envs.mdp import LANE_CENTRES
@@ -50,6 +51,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "mode": "train",  # "train": random init on train chunks; "test": fixed init over the whole video
     "chunk_size": 100,  # frames per chunk (sliding window)
     "chunk_stride": 100,  # 0 < stride ≤ chunk_size
+    "train_episode": "chunk",  # "chunk": a training episode ends with its chunk (the paper's); "run": it plays on through the training chunks after it, to the first test chunk or the clip's end
     "max_chunks": None,  # keep at most this many chunks (None: all)
     "test_fraction": 0.2,  # share of chunks labelled test (seeded split)
     "split_seed": 0,  # seed of the train/test split of the chunks
@@ -100,6 +102,7 @@ def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "reward": one_of(REWARDS),
         "lane_edges": one_of(LANE_EDGES),
         "lane_centre": one_of(LANE_CENTRES),
+        "train_episode": one_of(TRAIN_EPISODES),
         "mode": one_of(MODES),
         **{key: non_negative() for key in ("alpha", "beta", "mu", "nu", "delta", "pixels_per_frame")},
         "threshold": unit_interval(),

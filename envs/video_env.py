@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from videodrive.envs import collection, driving, layout, mdp
+from videodrive.envs.chunks import training_run_stop
 from videodrive.envs.collection import ClipTables
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
 from videodrive.envs.errors import ActionError, ResetNeeded
@@ -133,6 +134,8 @@ class VideoDriveEnv(gym.Env):
         else:
             k = collection.draw_train_chunk(self.np_random, self._index, self._clip_p)
             clip, (start, stop) = self._index.clip_of[k], self.chunks[k]
+            if self.config["train_episode"] == "run":
+                stop = training_run_stop(self._index.chunks, self._index.clip_of, self._index.train, k)
         self._bind(clip)
         if k is None:
             start, stop = 0, self.n_frames
