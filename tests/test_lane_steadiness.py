@@ -204,3 +204,5 @@ def test_the_perception_evaluation_reports_both_measures_per_clip(tmp_path, tmp_
     s = clip_lane_stats(open_source(str(video), "auto", w=224, cache_dir=tmp_cache))
     assert s["flip_rate"] == {"left": pytest.approx(1 / 40), "right": pytest.approx(1 / 40)}  # frame 12, of 40
     assert s["width_jump_rate"] == pytest.approx(2 / 39)  # into frame 12 and out of it
+    # the edges the env plays with lane_edges="steady" hold the flip: neither measure finds it
+    assert s["steady_flip_rate"] == {"left": 0.0, "right": 0.0} and s["steady_width_jump_rate"] == 0.0

@@ -339,6 +339,7 @@ def clip_lane_stats(cache: PerceptionCache) -> dict[str, Any]:
     theta = table.theta
     lanes = [cache.lanes(i) for i in range(cache.n_frames)]
     modes = {m: np.array([mdp.theta_lane(ls, y, cache.w, m) for ls in lanes]) for m in mdp.THETA_MODES}
+    steady_left, steady_right = lane_steadiness.lane_edges("steady", table.xs, table.left, table.right, cache.w)
     return {
         "frames": cache.n_frames,
         "both": int(np.sum(both)),
@@ -349,6 +350,10 @@ def clip_lane_stats(cache: PerceptionCache) -> dict[str, Any]:
         "flip_rate": {"left": lane_steadiness.flip_share(table.left, cache.w),
                       "right": lane_steadiness.flip_share(table.right, cache.w)},
         "width_jump_rate": lane_steadiness.width_jump_share(table.left, table.right, cache.w),
+        # the same of the edges the env plays with lane_edges="steady"
+        "steady_flip_rate": {"left": lane_steadiness.flip_share(steady_left, cache.w),
+                             "right": lane_steadiness.flip_share(steady_right, cache.w)},
+        "steady_width_jump_rate": lane_steadiness.width_jump_share(steady_left, steady_right, cache.w),
         "crop": cache.meta["video"].get("crop"),
         "no_lane": int(sum(1 for i in range(cache.n_frames) if not cache.lanes(i))),
         "theta": theta,

@@ -180,21 +180,23 @@ def _real_clips_section(r: dict[str, Any]) -> list[str]:
         "*Edge flips*: frames on which l_lane (r_lane) at the agent row is more than 0.1·w from both neighbouring "
         "frames' while those two agree within 0.1·w; *width jumps*: consecutive frames whose lane width r_lane − l_lane "
         "changes by more than 0.2·w — one frame that switches between the ego lane and the whole road "
-        "([design](../docs/design.md#lane-edges); the env's `lane_edges=\"steady\"` holds such switches). "
+        "([design](../docs/design.md#lane-edges); the env's `lane_edges=\"steady\"` holds such switches: *steady* gives "
+        "both measures of the edges it plays). "
         "*Crop*: the box (source pixels) `--crop auto` found — a bonnet and side bars — or none."
     )
     add("")
     add("| clip | lanes | frames | both ego lines | θ_lane jumps > 10° (all / ego) | θ_lane 80–100° | θ_lane p10 / median / p90 (°) "
-        "| edge flips (l_lane / r_lane) | width jumps > 0.2·w | crop | build frames/s |")
-    add("|---|---|---|---|---|---|---|---|---|---|---|")
+        "| edge flips (l_lane / r_lane) | width jumps > 0.2·w | steady: edge flips / width jumps | crop | build frames/s |")
+    add("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for clip, per in r["real"].items():
         for name, s in per.items():
-            jr, sr, fr = s.get("jump_rate", {}), s.get("straight_rate", {}), s.get("flip_rate", {})
+            jr, sr, fr, sf = s.get("jump_rate", {}), s.get("straight_rate", {}), s.get("flip_rate", {}), s.get("steady_flip_rate", {})
             add(
                 f"| {clip} | {name} | {s['frames']} | {s['both']} ({_pct(s['both_rate'])}) "
                 f"| {_pct(jr.get('all', float('nan')))} / {_pct(jr.get('ego', float('nan')))} | {_pct(sr.get('all', float('nan')))} "
                 f"| {_f(s['theta_p10'])} / {_f(s['theta_median'])} / {_f(s['theta_p90'])} "
                 f"| {_share(fr.get('left'))} / {_share(fr.get('right'))} | {_share(s.get('width_jump_rate'))} "
+                f"| {_share(sf.get('left'))} / {_share(sf.get('right'))} / {_share(s.get('steady_width_jump_rate'))} "
                 f"| {s.get('crop') or 'none'} | {_f(s['fps'])} |"
             )
     add("")
