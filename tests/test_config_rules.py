@@ -18,7 +18,11 @@ from hypothesis import strategies as st
 
 import videodrive  # noqa: F401  (registers the envs)
 from videodrive.bench.profiles import PROFILE_KEYS, load_profile
-from videodrive.envs.config import DEFAULT_CONFIG, make_config
+from videodrive.envs import VIDEO_DRIVE_ID
+from videodrive.envs.chunks import TRAIN_EPISODES
+from videodrive.envs.config import DEFAULT_CONFIG, REWARDS, make_config
+from videodrive.envs.lane_steadiness import LANE_EDGES
+from videodrive.envs.mdp import LANE_CENTRES
 from videodrive.envs.config_rules import Rule, check, integer, optional, sequence_of
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.highway import HIGHWAY_META_ID, TORCS_OVAL_ID
@@ -175,3 +179,19 @@ def test_a_rule_refuses_bool_unless_it_names_bool_and_never_converts():
     assert config == {"n": 3} and type(config["n"]) is int
     with pytest.raises(ConfigError, match=r"^here: n=3 is invalid: it must be an integer ≥ 4$"):
         check({"n": integer(4)}, config, "here: ")
+
+
+#: VideoDrive-v0's keys that name one of a few choices, and the choices.
+NAMED_CHOICES = {"reward": REWARDS, "lane_edges": LANE_EDGES, "lane_centre": LANE_CENTRES, "train_episode": TRAIN_EPISODES}
+
+
+@pytest.mark.parametrize("key", NAMED_CHOICES)
+@pytest.mark.parametrize("value", ["nope", "capitalised", "", 1, None, True, "listed"])
+def test_a_named_choice_refuses_an_unknown_name_or_another_type_naming_the_valid_ones(key, value):
+    valid = NAMED_CHOICES[key]
+    value = {"capitalised": valid[0].capitalize(), "listed": [valid[0]]}.get(value, value) if isinstance(value, str) else value
+    message = f"config {key}={value!r} is invalid: it must be one of {list(valid)}"
+    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
+        make_config({key: value})
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        gym.make(VIDEO_DRIVE_ID, video="no-such-clip.mp4", **{key: value})  # checked before the video is opened

@@ -7,7 +7,6 @@ it between (``docs/design.md#lane-centre``).
 
 from __future__ import annotations
 
-import re
 
 import gymnasium as gym
 import pytest
@@ -17,7 +16,6 @@ import videodrive.envs  # noqa: F401  (registers the envs)
 from videodrive.bench.compare import ADDED_LATER
 from videodrive.envs import VIDEO_DRIVE_ID, layout, mdp
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
-from videodrive.envs.errors import ConfigError
 
 W = 224
 LINES = [62.0, 162.0]  # the toy clip's two lines at the agent row
@@ -40,15 +38,6 @@ def test_nearest_centres_an_agent_past_the_outermost_line_on_the_fallback_beyond
 def test_the_default_is_nearest_and_old_records_read_as_it():
     assert DEFAULT_CONFIG["lane_centre"] == make_config()["lane_centre"] == "nearest" == mdp.LANE_CENTRES[0]
     assert ADDED_LATER["env_config.lane_centre"] == "nearest"  # a store made before the key compares as nearest
-
-
-@pytest.mark.parametrize("value", ["middle", "Ego", "", 0, None, ["ego"]])
-def test_an_unknown_lane_centre_or_another_type_is_refused_naming_the_valid_ones(value):
-    message = f"config lane_centre={value!r} is invalid: it must be one of ['nearest', 'ego']"
-    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
-        make_config({"lane_centre": value})
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        gym.make(VIDEO_DRIVE_ID, video="no-such-clip.mp4", lane_centre=value)  # checked before the video is opened
 
 
 # ------------------------------------------------------------------ in the env

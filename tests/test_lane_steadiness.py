@@ -7,7 +7,6 @@ causal; ``lane_edges="raw"``, the default, gives the env the cache's lane extrem
 
 from __future__ import annotations
 
-import re
 
 import gymnasium as gym
 import numpy as np
@@ -18,7 +17,6 @@ import videodrive.envs  # noqa: F401  (registers the envs)
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs import lane_steadiness as ls
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
-from videodrive.envs.errors import ConfigError
 
 W = 224.0
 STRAIGHT = 8  # angle index of 90°
@@ -133,15 +131,6 @@ def test_the_default_is_raw():
     assert ls.LANE_EDGES == ("raw", "steady")
     assert DEFAULT_CONFIG["lane_edges"] == "raw" and make_config()["lane_edges"] == "raw"
     assert make_config({"lane_edges": "steady"})["lane_edges"] == "steady"
-
-
-@pytest.mark.parametrize("value", ["smooth", "Raw", "", 0, None, True])
-def test_an_unknown_lane_edges_is_refused_naming_the_valid_ones(value):
-    message = f"config lane_edges={value!r} is invalid: it must be one of ['raw', 'steady']"
-    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
-        make_config({"lane_edges": value})
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        gym.make(VIDEO_DRIVE_ID, video="no-such-clip.mp4", lane_edges=value)  # checked before the video is opened
 
 
 # ------------------------------------------------------------------ in the env

@@ -8,7 +8,6 @@ one :class:`ConfigError`; a run records the key in its config.json, and ``videod
 from __future__ import annotations
 
 import math
-import re
 import shutil
 from pathlib import Path
 
@@ -23,7 +22,6 @@ from videodrive.bench.compare import compare_stores, markdown
 from videodrive.bench.store import ResultStore
 from videodrive.envs import VIDEO_DRIVE_ID, driving, layout, mdp
 from videodrive.envs.config import DEFAULT_CONFIG, REWARDS, make_config
-from videodrive.envs.errors import ConfigError
 
 RW = mdp.RewardWeights()
 STRAIGHT = 8  # angle index of 90°
@@ -100,13 +98,6 @@ def test_progress_over_a_whole_route_sums_to_its_completion():
 
 
 # ------------------------------------------------------------------ the config rule
-@pytest.mark.parametrize("value", ["crawl", "Paper", "", 1, None, True, ["paper"]])
-def test_an_unknown_reward_or_another_type_is_refused_naming_the_valid_ones(value):
-    message = f"config reward={value!r} is invalid: it must be one of ['paper', 'frames', 'progress']"
-    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
-        make_config({"reward": value})
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        gym.make(VIDEO_DRIVE_ID, video="no-such-clip.mp4", reward=value)  # checked before the video is opened
 
 
 @pytest.mark.parametrize("name", REWARDS)

@@ -7,10 +7,8 @@ long as the test's.
 
 from __future__ import annotations
 
-import re
 
 import gymnasium as gym
-import pytest
 from helpers.toy import write_toy_clip
 
 import videodrive.envs  # noqa: F401  (registers the envs)
@@ -18,7 +16,6 @@ from videodrive.bench.compare import ADDED_LATER
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.chunks import TRAIN_EPISODES, make_chunks, training_run_stop
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
-from videodrive.envs.errors import ConfigError
 
 #: desert.mp4's chunks (627 frames, 100 a chunk) and its split: chunk 2 (frames 200–300) is the test chunk.
 DESERT = make_chunks(627, 100, 100)
@@ -41,15 +38,6 @@ def test_a_run_stays_in_its_clip_and_a_lone_chunk_is_its_own_run():
 def test_the_default_is_chunk_and_old_records_read_as_it():
     assert DEFAULT_CONFIG["train_episode"] == make_config()["train_episode"] == "chunk" == TRAIN_EPISODES[0]
     assert ADDED_LATER["env_config.train_episode"] == "chunk"
-
-
-@pytest.mark.parametrize("value", ["runs", "Chunk", "", 1, None, ["run"]])
-def test_an_unknown_train_episode_or_another_type_is_refused_naming_the_valid_ones(value):
-    message = f"config train_episode={value!r} is invalid: it must be one of ['chunk', 'run']"
-    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
-        make_config({"train_episode": value})
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        gym.make(VIDEO_DRIVE_ID, video="no-such-clip.mp4", train_episode=value)  # checked before the video is opened
 
 
 def spans(video, cache, episodes: int, **config) -> tuple[set[tuple[int, int, int | None]], list[tuple[int, int]]]:
