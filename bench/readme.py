@@ -14,7 +14,9 @@ their start; no days, which the store's own README and ``bench.md`` give), the w
 estimate on 2 and on 8 workers, its main table (mean ± std, one decimal; the full tables with the IQM intervals are in
 the reports folder), links to the driving tables (the test episodes' route completion and driving score) and the
 other reports, and the verdicts of each claim, on the reward and on the driving score. The main table is
-Table 3 for a store whose collections hold a clip out (the ``generalise`` profile), else Table 1.
+the test drive's (route completion / driving score) for a store trained on a reward other than the paper's (the
+``driving`` profile), whose Table 1 is on another scale; Table 3 for a store whose collections hold a clip out (the
+``generalise`` profile); else Table 1.
 """
 
 from __future__ import annotations
@@ -30,7 +32,11 @@ from videodrive.bench.store import write_atomically
 from videodrive.bench.claims import claims
 from videodrive.bench.tables import (MISSING, Grid, generalisation_envs, per_seed_unseen_clip, table3_rows,
                                      video_frame_counts)
+from videodrive.envs.config import DEFAULT_CONFIG
 from videodrive.envs.errors import ConfigError
+
+#: The reward VideoDrive-v0 trains on unless its config names another: the paper's.
+PAPER_REWARD = DEFAULT_CONFIG["reward"]
 
 
 def block_name(grid: Grid) -> str:
@@ -137,16 +143,29 @@ def facts_line(grid: Grid) -> str:
             f"(sum / N + the slowest run, {hours(slowest)}): {estimate} workers.*")
 
 
+def other_rewards(grid: Grid) -> list[str]:
+    """The VideoDrive-v0 rewards other than the paper's that the store's runs were trained on (their config's
+    ``env_config.reward``; the adapters' runs have none), sorted; empty for a store on the paper's reward."""
+    rewards = {r.config.get("env_config", {}).get("reward") for r in grid.runs}
+    return sorted(str(name) for name in rewards - {None, PAPER_REWARD})
+
+
 def results_block(grid: Grid, reports: str) -> str:
     """The block's text (without the markers): the store's facts, its main table compact, links to the test and
     training episodes' driving tables and the other reports, the claims' verdicts; links point into ``reports`` (the
     reports folder as the README sees it). :func:`driving_lines` is the driving table in the same compact form, for
     a page that quotes it; the block links it instead, to stay short."""
     lines = [facts_line(grid), ""]
-    lines += table3_lines(grid, reports) if generalisation_envs(grid) else table1_lines(grid, reports)
-    lines += ["", f"Driving: {link(reports, 'driving_test.md')} (test route completion, driving score), "
-              f"{link(reports, 'driving_train.md')}; also {link(reports, 'table2.md')}, "
-              f"{link(reports, 'index.html', 'the page')}. Claims ({link(reports, 'claims.md')}):", ""]
+    if other_rewards(grid):
+        lines += driving_lines(grid, reports)
+        lines += ["", f"Reward ({', '.join(other_rewards(grid))}, not the paper's): {link(reports, 'table1.md')}, "
+                  f"{link(reports, 'table2.md')}, {link(reports, 'index.html', 'the page')}. "
+                  f"Claims ({link(reports, 'claims.md')}):", ""]
+    else:
+        lines += table3_lines(grid, reports) if generalisation_envs(grid) else table1_lines(grid, reports)
+        lines += ["", f"Driving: {link(reports, 'driving_test.md')} (test route completion, driving score), "
+                  f"{link(reports, 'driving_train.md')}; also {link(reports, 'table2.md')}, "
+                  f"{link(reports, 'index.html', 'the page')}. Claims ({link(reports, 'claims.md')}):", ""]
     lines += [claim_line(v) for v in claims(grid)]
     return "\n".join(lines)
 

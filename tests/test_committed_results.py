@@ -23,8 +23,14 @@ REPO = Path(__file__).resolve().parents[1]
 REAL_CLIPS = ("solidWhiteRight", "desert", "night")
 
 
-#: The committed stores, with the training episodes each learner run must have, and the reports folder of each.
-STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast")}
+#: The committed stores of five seeds on the five envs, with the training episodes each learner run must have, and the
+#: reports folder of each.
+STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast"), "driving": (300, "reports/driving")}
+
+#: Every committed store's block: the README that quotes it, and the store's reports folder as that README sees it.
+BLOCKS = {"default": ("README.md", "reports"), "paper-fast": ("README.md", "reports/paper-fast"),
+          "driving": ("README.md", "reports/driving"),
+          "generalise": ("results/generalise/README.md", "../../reports/generalise")}
 
 
 @functools.cache
@@ -72,11 +78,25 @@ def test_the_learner_ends_above_random_on_every_real_clip(grid, clip, learner):
     assert cell.mean > random_mean and cell.low > random_mean, (clip, learner, cell, random_mean)
 
 
-def test_the_readme_quotes_the_store_as_the_tool_writes_it(store):
-    name, grid = store
+@pytest.mark.parametrize("name", sorted(BLOCKS))
+def test_the_readme_quotes_the_store_as_the_tool_writes_it(name):
+    readme, reports = BLOCKS[name]
     begin, end = markers(name)
-    block = (REPO / "README.md").read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
-    assert block == results_block(grid, STORES[name][1]), f"run `make report` to rewrite the README's {name} block"
+    block = (REPO / readme).read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    assert block == results_block(committed_grid(name), reports), f"run `make report` to rewrite {readme}'s {name} block"
+
+
+def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_the_test_drive():
+    """results/driving's video runs are all on the driving profile's reward and lane edges, and its block quotes the
+    test drive (route completion / driving score), not a Table 1 of another reward."""
+    grid = committed_grid("driving")
+    profile = load_profile("driving")
+    video_runs = [r for r in grid.runs if r.key.env in REAL_CLIPS]
+    assert len(video_runs) == 150
+    for key, value in profile.env_config.items():
+        assert {r.config["env_config"][key] for r in video_runs} == {value}, key
+    block = results_block(grid, "reports/driving")
+    assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
 
 
 def test_the_committed_reports_are_what_the_store_gives(store, tmp_path):
