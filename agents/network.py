@@ -96,9 +96,8 @@ def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
     """``F.max_pool2d(x, 2)`` (floor mode: an odd last row or column is dropped), the same values bit for bit.
 
     Where no gradient is wanted (acting, target values) it is the elementwise maximum of the four strided
-    corners of the windows: on one CPU thread 2.5× (one map) to 9.7× (30 maps) faster than ``F.max_pool2d`` at
-    the fast network's 8×52² (measured 2026-12-18, random maps after a ReLU). With a gradient it is
-    ``F.max_pool2d``, whose backward is the cheap one.
+    corners of the windows, several times faster than ``F.max_pool2d`` on one CPU thread
+    (docs/measurements.md#the-fast-paths). With a gradient it is ``F.max_pool2d``, whose backward is the cheap one.
     """
     if torch.is_grad_enabled() and x.requires_grad:
         return F.max_pool2d(x, 2)

@@ -21,7 +21,7 @@ that rounding could turn, so the actions are torch's. Nothing here is trained on
 
 :class:`NumpyActing` says where it is used: one map, on the CPU, parameters contiguous (not ``channels_last``),
 and a first conv whose column matrix has at most :data:`MAX_COLUMNS` entries. Beyond that the gather costs more
-than torch's convolution (measured on one thread, 2026-12-23: docs/design.md).
+than torch's convolution (docs/measurements.md#the-fast-paths).
 """
 
 from __future__ import annotations
@@ -34,10 +34,8 @@ from torch import nn
 
 from videodrive.agents.network import Torso
 
-#: The most entries of the first conv's column matrix (``C·k² · OH·OW``) for which numpy acts. Two actors acting on
-#: one map, one thread, torch's time over numpy's (2026-12-23): ``lean`` at w = 224 (33,800 entries) 3.3×, ``fast``
-#: at w = 224 (135,200) 1.65×, at 288 (231,200) 1.27×, at 352 (352,800) 0.87×; the paper's network at w = 96
-#: (423,200) 1.10× and at 160 (1,216,800) 0.74×.
+#: The most entries of the first conv's column matrix (``C·k² · OH·OW``) for which numpy acts: the size where
+#: torch's convolution overtakes the gather (docs/measurements.md#the-fast-paths).
 MAX_COLUMNS = 250_000
 
 

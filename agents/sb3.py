@@ -42,8 +42,8 @@ class PreparedMap(gym.ObservationWrapper):
     average-pooled by ``pool`` (:func:`~videodrive.agents.network.prepare_maps`), once per observation.
 
     What SB3 would otherwise do to every map it acts on and again to every map of every update batch (scale the
-    uint8 image box, then the extractor pools it): on a real clip with the ``lean`` network that was about 60 % of
-    an SB3 DQN run (cProfile, 2026-12-23). Its buffers then hold the pooled map, a quarter of the uint8 map's
+    uint8 image box, then the extractor pools it): most of an SB3 DQN run on a real clip
+    (docs/measurements.md#the-fast-paths). Its buffers then hold the pooled map, a quarter of the uint8 map's
     bytes at ``pool`` 4. The numbers are SB3's own scaling followed by the pooling, bit for bit
     (tests/test_fast_path.py).
     """
@@ -177,8 +177,8 @@ class SB3Agent(NetworkAgent):
     Config: ClassVar[type[SB3Config]] = SB3Config
     algorithm: ClassVar[type[BaseAlgorithm]]
     flat: ClassVar[bool] = False  # acts on the flattened joint action (DQN)
-    #: Whether SB3 gets the maps prepared by :class:`PreparedMap` (False: the full uint8 map, the path before
-    #: 2026-12-23, which tests and benchmarks compare with; the same numbers).
+    #: Whether SB3 gets the maps prepared by :class:`PreparedMap` (False: the full uint8 map as SB3 takes it, which
+    #: tests and benchmarks compare with; the same numbers).
     maps_prepared_in_env: ClassVar[bool] = True
 
     def __init__(self, env: gym.Env, seed: int | None = None, preset: str = "paper", **overrides: Any):

@@ -58,8 +58,8 @@ def x264_params(params: str, avx512: bool) -> str:
 
     With its AVX-512 code, libx264 (PyAV 18.1.1's wheel) encoded the same frames into other bytes from call to call
     in one process on a real clip's replay, with one thread and every other option fixed: three replays, three
-    hashes, while ``asm`` without AVX-512 gave one hash in four encodes (and so did ``asm=0``, 4× slower; measured
-    2026-12-23). Elsewhere x264 picks its own code.
+    hashes, while ``asm`` without AVX-512 gave one hash in four encodes (and so did ``asm=0``, 4× slower;
+    docs/measurements.md#the-fast-paths). Elsewhere x264 picks its own code.
     """
     return f"{params}:asm={X264_FLAGS_BELOW_AVX512}" if avx512 else params
 

@@ -2,8 +2,8 @@
 
 highway-env's ``RoadNetwork.get_closest_lane_index(position, heading)`` measures
 ``lane.distance_with_heading(position, heading)`` for every lane of the network and takes the first smallest
-(``np.argmin``). Every vehicle calls it on every simulation step, so on TorcsOval's 24 lanes it was 13 % of a
-fast A2C-MA training step (cProfile, 2026-12-18). :class:`PrunedRoadNetwork` returns the same index by measuring
+(``np.argmin``). Every vehicle calls it on every simulation step, so on TorcsOval's 24 lanes it is a tenth of a
+fast A2C-MA training step (docs/measurements.md#the-fast-paths). :class:`PrunedRoadNetwork` returns the same index by measuring
 only the lanes whose lower bound (:func:`box_distance` to a box holding the lane's centre line) does not exceed
 the best distance measured so far, in order of their bounds; ties go to the first lane in the network's order,
 as ``np.argmin``'s do. The measured distances are highway-env's own, so the result is the same, bit for bit.

@@ -3,8 +3,8 @@
 highway-env's ``Road.neighbour_vehicles(vehicle, lane_index)`` projects every other vehicle on the lane
 (``lane.local_coordinates``, then ``lane.on_lane``) and keeps the nearest one ahead and the nearest one behind.
 Every IDM vehicle asks it several times a simulation step (its own lane, then each lane MOBIL weighs, for itself
-and for the vehicles it would cut in front of), so on HighwayMeta-v0 (10 vehicles, 4 lanes) it took 28 % of a
-step with random actions (cProfile, 2026-12-19), almost all of it projecting the same vehicles on the same lanes
+and for the vehicles it would cut in front of), so on HighwayMeta-v0 (10 vehicles, 4 lanes) it takes about a
+quarter of a step with random actions (docs/measurements.md#the-fast-paths), almost all of it projecting the same vehicles on the same lanes
 again. :class:`NeighbourCacheRoad` keeps each projection, keyed by the lane and the position it projected, so a
 vehicle that has not moved is measured on a lane once; what is kept is highway-env's own result, so every answer
 is the same, bit for bit. The kept projections are dropped when the road steps (the vehicles move then).
