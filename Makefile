@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report paper-fast driving generalise lint docs test test-slow benchmarks clean
+.PHONY: install bench report paper-fast driving closed-loop generalise lint docs test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +57,12 @@ paper-fast: install
 ## results/driving, so run it in slices; its reports go to reports/driving/
 driving: install
 	$(BIN)/videodrive bench --profile driving --workers $(WORKERS) --resume --results results/driving --reports reports/driving
+
+## closed-loop: the paper's learners and both baselines on the synthetic scenarios, trained on the recorded clip and in
+## its closed loop, each clip-trained policy tested in both (hours): resumes results/closed-loop, so run it in slices;
+## its reports go to reports/closed-loop/
+closed-loop: install
+	$(BIN)/videodrive bench --profile closed-loop --workers $(WORKERS) --resume --results results/closed-loop --reports reports/closed-loop
 
 ## generalise: leave-one-clip-out over the seven shared clips, every agent, 3 seeds (hours; Table 3): resumes
 ## results/generalise, so run it in slices; its reports go to reports/generalise/ (not part of `make bench`)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from videodrive.agents import IntelligentAgent, display_name, ma_sa_pairs, paper_learners
+from videodrive.bench import closed_loop_tables
 from videodrive.bench import driving_tables as dt
 from videodrive.bench import stats
 from videodrive.bench.env_specs import env_label
@@ -226,7 +227,31 @@ def claims(grid: Grid) -> list[Verdict]:
             f"- no learner and intelligent agent both have a test route completion: {dt.NO_TEST_METRICS}" if videos
             else "- no env of this store plays a video"],
         basis="the test route completion"))
+    if closed_loop_tables.applies(grid):
+        out.append(closed_loop_claim(grid))
     return out
+
+
+def closed_loop_claim(grid: Grid) -> Verdict:
+    """"A policy learned on recorded video drives when the world answers": each paper learner trained on a
+    synthetic scenario's recorded clip, its test route completion (and driving score) in the closed loop of that
+    world against on the clip (closed_loop.md), by :func:`route_verdict`'s rule."""
+    rule = ("reproduced when no learner's closed-loop value is significantly below its recorded-clip value in any "
+            "scenario, not reproduced when it is in at least half the (scenario, learner) comparisons that could be "
+            "decided (sides without variance are decided by their values), else (or with none decided) inconclusive")
+    far = closed_loop_tables.gap_comparisons(grid, "route_completion")
+    well = closed_loop_tables.gap_comparisons(grid, "driving_score")
+    return Verdict(
+        "A policy learned on recorded video drives when the world answers", route_verdict(far),
+        f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per synthetic scenario and paper learner, of the route "
+        "completion of the test episode played in the closed loop of the scenario's world (SynthLoop-v0) against "
+        "the same policies' test episode on the recorded clip they were trained on, for closed < recorded: " + rule +
+        ". Not a claim of the paper: it asks what the open loop of a video env hides",
+        [_describe(l, c) for l, c in far] or ["- no learner tested both on a recorded clip and in its closed loop"],
+        driving_verdict=route_verdict(well) if well else "inconclusive",
+        driving_test="the same test and rule with the driving score in place of the route completion",
+        driving_lines=[_describe(l, c) for l, c in well] or [f"- no driving score to compare: {dt.NO_TEST_METRICS}"],
+        basis="the closed-loop route completion")
 
 
 def write_claims(grid: Grid, out: Path) -> Path:
@@ -249,4 +274,4 @@ def write_claims(grid: Grid, out: Path) -> Path:
 
 
 
-__all__ = ["Verdict", "claims", "verdict_of", "write_claims"]
+__all__ = ["Verdict", "claims", "closed_loop_claim", "verdict_of", "write_claims"]

@@ -39,7 +39,8 @@ EXPECTED = ("git", "versions.*", "env_spec", "env_config.cache_dir", "*.model", 
 ADDED_LATER: dict[str, Any] = {"agent_config.channels_last": False, "profile.agent_options": {},
                                 "agent_config.network.conv_stride": 1, "agent_config.network.max_pool": True,
                                 "device": "cpu", "env_config.reward": "paper", "env_config.lane_edges": "raw",
-                                "env_config.lane_centre": "nearest", "env_config.train_episode": "chunk"}
+                                "env_config.lane_centre": "nearest", "env_config.train_episode": "chunk",
+                                "profile.closed_loop_test": False}
 #: Verdicts of a cell that do not make the stores disagree.
 AGREEING = ("identical", "agree", "untestable")
 ABSENT = "(absent)"

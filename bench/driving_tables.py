@@ -33,7 +33,8 @@ from videodrive.bench import stats
 from videodrive.bench.driving_record import TRAIN_COLUMNS
 from videodrive.bench.env_specs import env_label, parse_env_spec
 from videodrive.bench.tables import MISSING, Grid, RunData, header, video_frame_counts, write_table
-from videodrive.envs import driving
+from videodrive.envs import SYNTH_LOOP_ID, driving
+from videodrive.envs.registry import NAMESPACE
 from videodrive.envs.mdp import COLLISION, END_OF_CHUNK, OFF_ROAD, REST
 
 #: What each source of a test episode's metrics means (``RunData.test_driving["source"]``).
@@ -104,8 +105,10 @@ def per_seed_train_auc(grid: Grid, env: str, agent: str, key: str = "driving_sco
 
 
 def is_simulator(grid: Grid, env: str) -> bool:
-    """Whether ``env`` is a simulator (an adapter: its advance is metres), not a video (frames)."""
-    return not video_frame_counts(grid, env) and parse_env_spec(env).kind == "registered"
+    """Whether ``env`` is a simulator (an adapter: its advance is metres), not a video or SynthLoop-v0 (frames: it
+    advances its synthetic world by video frames, as VideoDrive-v0 its clip)."""
+    return (not video_frame_counts(grid, env) and parse_env_spec(env).kind == "registered"
+            and SYNTH_LOOP_ID not in (env, f"{NAMESPACE}/{env}"))
 
 
 def video_envs(grid: Grid) -> list[str]:

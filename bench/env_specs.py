@@ -3,6 +3,8 @@
 A spec is one of:
 
 * ``synthetic:<scenario>`` — a built-in synthetic clip (VideoDrive-v0);
+* ``loop:<scenario>`` — the closed loop over the same synthetic world (SynthLoop-v0 with that ``scenario``: the
+  view follows the agent, :mod:`videodrive.envs.loop`);
 * ``clips:<folder>`` or ``clips:<a>,<b>,…`` — a clip collection (one VideoDrive-v0 env over several clips,
   :mod:`videodrive.envs.collection`): every video of a folder (a path, else a folder of the data folder:
   ``clips:videos``), or the listed clips (each a real clip's stem, a video path or ``synthetic:<scenario>``;
@@ -15,7 +17,7 @@ A spec is one of:
 * anything else: a real clip of the data folder by its stem (``desert`` → ``<data>/videos/desert.mp4``).
 
 Its ``label`` is what the tables call it: a clip's stem, an adapter's name without ``-vN``, the synthetic
-spec as it is, a collection's folder name (or its clips joined by ``+``, or ``N clips``) with ``without
+and loop specs as they are, a collection's folder name (or its clips joined by ``+``, or ``N clips``) with ``without
 <clip>`` for the clips it holds out.
 """
 
@@ -33,8 +35,10 @@ from videodrive.envs.config import SPLITS
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.sources import SYNTHETIC_PREFIX, VIDEO_SUFFIXES
 
-Kind = Literal["synthetic", "collection", "video", "registered", "clip"]
+Kind = Literal["synthetic", "loop", "collection", "video", "registered", "clip"]
 
+#: The prefix of a closed loop's spec: ``loop:<scenario>``.
+LOOP_PREFIX = "loop:"
 #: The prefix of a clip collection's spec.
 COLLECTION_PREFIX = "clips:"
 #: The keys of a collection's table in a profile (``clips`` required), and of its spec's ``?`` options.
@@ -70,7 +74,7 @@ class Collection:
                                   "rename it or name it by another path")
         if not self.folder:
             for item in self.sources:
-                if item.startswith(COLLECTION_PREFIX) or envs_registry.is_env_name(item):
+                if item.startswith((COLLECTION_PREFIX, LOOP_PREFIX)) or envs_registry.is_env_name(item):
                     raise ConfigError(f"{what} lists {item!r}, which is not a clip: list videos, clip stems or "
                                       "synthetic:<scenario>")
             names = [clip_name(s) for s in self.sources]
@@ -126,10 +130,17 @@ class EnvSpec:
     collection: Collection | None = None
 
     @property
+    def scenario(self) -> str | None:
+        """The synthetic scenario of a ``synthetic:`` or ``loop:`` spec (None for any other)."""
+        if self.kind == "synthetic":
+            return self.text[len(SYNTHETIC_PREFIX):]
+        return self.text[len(LOOP_PREFIX):] if self.kind == "loop" else None
+
+    @property
     def label(self) -> str:
         if self.collection is not None:
             return self.collection.label
-        if self.kind in ("synthetic", "clip"):
+        if self.kind in ("synthetic", "loop", "clip"):
             return self.text
         if self.kind == "video":
             return Path(self.text).stem
@@ -161,6 +172,8 @@ def parse_env_spec(spec: str) -> EnvSpec:
     """The :class:`EnvSpec` of ``spec``."""
     if spec.startswith(SYNTHETIC_PREFIX):
         return EnvSpec(spec, "synthetic")
+    if spec.startswith(LOOP_PREFIX):
+        return EnvSpec(spec, "loop")
     if spec.startswith(COLLECTION_PREFIX):
         return EnvSpec(spec, "collection", parse_collection(spec))
     if os.path.exists(spec):
@@ -170,6 +183,11 @@ def parse_env_spec(spec: str) -> EnvSpec:
     if os.sep in spec or spec.endswith(VIDEO_SUFFIXES):
         return EnvSpec(spec, "video")
     return EnvSpec(spec, "clip")
+
+
+def loop_spec(scenario: str) -> str:
+    """The spec of the closed loop over ``scenario``'s world: ``loop:<scenario>``."""
+    return f"{LOOP_PREFIX}{scenario}"
 
 
 def env_label(spec: str) -> str:

@@ -5,7 +5,8 @@ name checked before anything runs) and :func:`run_grid` (an executor runs them i
 :class:`~videodrive.bench.store.ResultStore`, with one progress display over the grid), then the report.
 
 Envs are named as the profile names them: a real clip's stem in the data folder's ``videos/`` (perceived with
-the profile's detector and lane backend, cached), a video path, ``synthetic:<scenario>``, or a registered env
+the profile's detector and lane backend, cached), a video path, ``synthetic:<scenario>``, its closed loop
+``loop:<scenario>`` (SynthLoop-v0 with the profile's ``env_config`` keys it shares), or a registered env
 name (``TorcsOval-v0``, ``HighwayMeta-v0``, an installed adapter's), or a clip collection (``clips:<folder>`` or
 listed clips, with its split: :mod:`videodrive.bench.env_specs`), one env over several clips. When the data folder
 or a named clip is missing, the profile's ``fallback_envs`` (the embedded synthetic clips) stand in, and the bench
@@ -28,7 +29,7 @@ from tqdm import tqdm
 import videodrive.envs  # noqa: F401  (registers the env ids)
 from videodrive.agents import AGENTS, check_agent_name, check_preset_name, config_keys
 from videodrive.bench.env_factory import check_env_spec, make_env
-from videodrive.bench.env_specs import parse_env_spec
+from videodrive.bench.env_specs import loop_spec, parse_env_spec
 from videodrive.bench.executors import check_retries, make_executor
 from videodrive.bench.machine_speed import SpeedReading, measure_machine_speed
 from videodrive.bench.profiles import Profile
@@ -39,8 +40,12 @@ from videodrive.bench.store import DISK_FAULTS, NO_PRESET, ResultStore, RunKey
 from videodrive.envs import collection as envs_collection
 from videodrive.envs.config import make_config
 from videodrive.envs.errors import ConfigError
+from videodrive.envs.loop.config import make_config as loop_make_config
+from videodrive.envs.loop.config import shared_config
 from videodrive.envs.paths import Found
 
+#: The closed loop's registered name, whose ``adapter_config`` entry a ``loop:<scenario>`` env takes.
+SYNTH_LOOP_NAME = "SynthLoop-v0"
 #: The three built-in synthetic clips, the stand-ins for the paper's V1, V2, V3.
 SYNTHETIC_ENVS = ("synthetic:straight-day", "synthetic:curved-day", "synthetic:curved-night")
 
@@ -74,6 +79,8 @@ def resolve_envs(profile: Profile, data: Found | None) -> tuple[list[tuple[str, 
                 missing.append(spec)
                 continue
             out.append((spec, str(video), {**profile.env_config, "perception": real_perception(data.path, profile)}))
+        elif parse_env_spec(spec).kind == "loop":
+            out.append((spec, spec, loop_config(profile, parse_env_spec(spec).scenario)))
         elif check_env_spec(spec) is not None:  # a registered env name (an unknown or refused one raises)
             out.append((spec, spec, dict(profile.adapter_config.get(spec, {}))))
         else:
@@ -87,6 +94,18 @@ def resolve_envs(profile: Profile, data: Found | None) -> tuple[list[tuple[str, 
     if not out:
         raise ConfigError(f"profile {profile.name!r} has no env that can be played here: {'; '.join(notes)}")
     return out, notes
+
+
+def loop_config(profile: Profile, scenario: str) -> dict[str, Any]:
+    """The config of the closed loop over ``scenario``'s world (``loop:<scenario>``): the keys of the profile's
+    ``env_config`` that SynthLoop-v0 shares with VideoDrive-v0 (so it plays the MDP the clip is played with), then
+    its ``adapter_config["SynthLoop-v0"]``; checked here, before anything runs.
+
+    :raises ConfigError: an unknown scenario (the valid ones listed) or a value SynthLoop-v0 refuses.
+    """
+    config = {**shared_config(profile.env_config), **profile.adapter_config.get(SYNTH_LOOP_NAME, {})}
+    loop_make_config({**config, "scenario": scenario})
+    return config
 
 
 def resolve_collection(spec: str, profile: Profile, data: Found | None) -> tuple[str, dict[str, Any]] | None:
@@ -137,12 +156,15 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
     envs, notes = resolve_envs(profile, data)
     specs = []
     for name, env_spec, env_config in envs:
+        scenario = parse_env_spec(env_spec).scenario if parse_env_spec(env_spec).kind == "synthetic" else None
+        closed = loop_spec(scenario) if profile.closed_loop_test and scenario is not None else None
+        closed_config = loop_config(profile, scenario) if closed is not None else {}
         for agent in profile.agents:
             preset = profile.preset if AGENTS[agent].learns else NO_PRESET
             for seed in range(profile.seeds):
                 specs.append(RunSpec(RunKey(name, agent, preset, seed), env_spec, env_config, profile.episodes,
                                      profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir),
-                                     options[agent]))
+                                     options[agent], closed, closed_config))
     return specs, notes
 
 

@@ -56,6 +56,10 @@ class Profile:
     window: int = _key("Table 1 averages the last `window` training episodes (the paper: 50)", integer(1), 50)
     test: bool = _key("play the whole video once with the fixed test initialisation after training (Table 2)",
                       of_type(bool, "true or false"), True)
+    closed_loop_test: bool = _key(
+        "a run trained on synthetic:<scenario> also plays its test episode in loop:<scenario>, the closed loop of the "
+        "same world (SynthLoop-v0, the same MDP keys): how far what was learned on the recorded clip carries when the "
+        "world answers (the closed-loop table)", of_type(bool, "true or false"), False)
     env_config: dict[str, Any] = _key("config keys for every VideoDrive-v0 env (e.g. max_chunks)",
                                       of_type(dict, "a table of VideoDrive-v0 config keys"), factory=dict)
     adapter_config: dict[str, dict[str, Any]] = _key(

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from videodrive.bench import paper
 from videodrive.bench.claims import write_claims
+from videodrive.bench.closed_loop_tables import applies as closed_loop_applies
+from videodrive.bench.closed_loop_tables import closed_loop_table
 from videodrive.bench.driving_tables import write_driving_tables
 from videodrive.bench.html_report import write_html_report
 from videodrive.bench.provenance import store_notes
@@ -31,6 +33,7 @@ def write_grid_reports(grid: Grid, store: ResultStore, out: str | os.PathLike[st
         raise VideoDriveError(f"no runs in the result store {store.root}; run `videodrive bench` first")
     paths = table1(grid, out) + table2(grid, out) + (table3(grid, out) if generalisation_envs(grid) else [])
     paths += write_driving_tables(grid, out)
+    paths += closed_loop_table(grid, out) if closed_loop_applies(grid) else []
     paths += [figure5(grid, out), write_claims(grid, out)]
     paths.append(write_summary(grid, store, out))
     paths += [paper.write_paper(grid, out / paper.PAPER_MD)] if paper.applies(grid) else []
@@ -62,6 +65,9 @@ def write_summary(grid: Grid, store: ResultStore, out: Path) -> Path:
               "score, advance per step, infractions per 1,000 frames (metres) |",
               "| [driving_train.md](driving_train.md) (.csv, .tex) | the training episodes driven: driving score and "
               "route completion over the last episodes |",
+              *(["| [closed_loop.md](closed_loop.md) (.csv, .tex) | the open-loop gap: policies trained on a "
+                 "recorded synthetic clip tested in the closed loop of its world, beside policies trained there |"]
+                if closed_loop_applies(grid) else []),
               "| [figure5.png](figure5.png) | Figure 5: learning curves, MA vs SA |",
               "| [claims.md](claims.md) | the paper's §7 claims: reproduced, not reproduced or inconclusive, on the reward "
               "and on the driving score |", ""]

@@ -31,6 +31,7 @@ from videodrive.bench.provenance import cache_provenance, git_revision, package_
 from videodrive.bench.run_claim import try_claim
 from videodrive.bench.store import DISK_FAULTS, NO_PRESET, ResultStore, Run, RunKey, disk_fault, disk_fault_of
 from videodrive.envs.episode import play_episode
+from videodrive.envs.loop.env import SynthLoopEnv
 from videodrive.envs.video_env import VideoDriveEnv
 
 #: Seed offset of the adapters' test episode (a seed no training episode of the run uses as its first).
@@ -49,6 +50,10 @@ class RunSpec:
     profile: dict[str, Any] = field(default_factory=dict)
     cache_dir: str | None = None
     agent_options: dict[str, Any] = field(default_factory=dict)  # the profile's agent_options this agent takes
+    #: A closed loop (``loop:<scenario>``) and its config where the test episode is played a second time (the
+    #: profile's ``closed_loop_test``, for a run on ``synthetic:<scenario>``); None: no second test.
+    closed_loop: str | None = None
+    closed_loop_config: dict[str, Any] = field(default_factory=dict)
 
     @property
     def preset(self) -> str | None:
@@ -148,12 +153,15 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
     finally:
         env.close()
     if spec.test:
-        run.write_test(_test_episode(spec, agent))
+        run.write_test(_test_episode(spec, agent, spec.env_spec, spec.env_config))
+        if spec.closed_loop is not None:
+            run.write_closed_loop_test(_test_episode(spec, agent, spec.closed_loop, spec.closed_loop_config))
 
 
-def _test_episode(spec: RunSpec, agent: Agent) -> dict[str, Any]:
-    """One deterministic episode: the whole video with the fixed initialisation, or an adapter's fixed-seed episode."""
-    env = make_env(spec.env_spec, "test", spec.cache_dir, **spec.env_config)
+def _test_episode(spec: RunSpec, agent: Agent, env_spec: str, env_config: dict[str, Any]) -> dict[str, Any]:
+    """One deterministic episode of ``spec``'s agent in ``env_spec``: the whole video with the fixed initialisation,
+    or an adapter's (or a closed loop's) fixed-seed episode."""
+    env = make_env(env_spec, "test", spec.cache_dir, **env_config)
     try:
         video = env.unwrapped if isinstance(env.unwrapped, VideoDriveEnv) else None
         agent.rng = np.random.default_rng(TEST_SEED_OFFSET + spec.key.seed)  # a random agent's test is seeded too
@@ -212,12 +220,12 @@ def seen_ranges(chunks: list[tuple[int, int]], train: list[int]) -> list[list[in
 
 
 def env_config(env: gym.Env, given: dict[str, Any]) -> dict[str, Any]:
-    """The env's resolved config as the store records it: VideoDrive-v0's and the built-in adapters' full config
-    (values that are not JSON as their repr), or the keys the run gave for any other registered env."""
+    """The env's resolved config as the store records it: VideoDrive-v0's, SynthLoop-v0's and the built-in adapters'
+    full config (values that are not JSON as their repr), or the keys the run gave for any other registered env."""
     from videodrive.envs.highway.adapter import LayoutAdapter  # deferred: highway-env's start-up (about 1 s)
 
     base = env.unwrapped
-    config = base.config if isinstance(base, (VideoDriveEnv, LayoutAdapter)) else given
+    config = base.config if isinstance(base, (VideoDriveEnv, SynthLoopEnv, LayoutAdapter)) else given
     return {k: (v if isinstance(v, (int, float, str, bool, type(None), list, dict)) else repr(v)) for k, v in config.items()}
 
 

@@ -16,6 +16,8 @@ Layout under the store's root (``results/`` by default)::
         train.partial.csv           the same while the run is unfinished (a resumed run truncates it to its
                                     checkpoint first)
         test.json                   the test episode over the whole video (Table 2), with per-step rewards
+        test_closed_loop.json       a synthetic clip's run only, with the profile's closed_loop_test: the same test
+                                    episode played in the closed loop of the clip's world (loop:<scenario>)
         checkpoint.pt               the learner's last checkpoint (ignored by git; what --resume continues from)
         claim.json                  while a `videodrive bench` trains the run: who (host, pid) and its heartbeat
                                     (:mod:`videodrive.bench.run_claim`); never sealed, removed when the run ends
@@ -53,7 +55,7 @@ from videodrive.envs.scratch import make_scratch_dir, sweep_stale
 STORE_VERSION = 1
 STATUSES = ("pending", "running", "finished", "failed")
 #: The files of a run that a finished run's seal covers: everything the report reads but status.json itself.
-SEALED_FILES = ("config.json", "train.csv", "test.json")
+SEALED_FILES = ("config.json", "train.csv", "test.json", "test_closed_loop.json")
 
 
 #: The preset of a run whose agent has none (the baselines).
@@ -257,6 +259,14 @@ class Run:
 
     def test(self) -> dict[str, Any] | None:
         f = self.path / "test.json"
+        return read_json(f) if f.is_file() else None
+
+    def write_closed_loop_test(self, test: dict[str, Any]) -> None:
+        """The test episode of a run trained on a synthetic clip, played again in the closed loop of its world."""
+        write_json(self.path / "test_closed_loop.json", test)
+
+    def closed_loop_test(self) -> dict[str, Any] | None:
+        f = self.path / "test_closed_loop.json"
         return read_json(f) if f.is_file() else None
 
     def train_rows(self) -> list[dict[str, Any]]:

@@ -63,6 +63,9 @@ class RunData:
     corrupt: dict[str, str] = field(default_factory=dict)  # sealed file → how it no longer matches (Run.seal_problems)
     test_driving: dict[str, Any] | None = None
     train_driving: dict[str, list[float | None]] = field(default_factory=dict)
+    #: The test episode played again in the closed loop of a synthetic clip's world (test_closed_loop.json; None
+    #: for a run without one): its reward, steps, … and ``driving``, the metrics the closed loop recorded.
+    closed_loop_test: dict[str, Any] | None = None
 
     @classmethod
     def read(cls, run: Run, sidecar: Mapping[str, Any] | None = None) -> RunData:
@@ -86,7 +89,7 @@ class RunData:
         return cls(run.key, st["status"], [float(r["reward"]) for r in rows], test, config, run.seconds(),
                    st.get("error"), problems is not None,
                    test_driving=driving_record.test_driving(test, config, entry, sha),
-                   train_driving=driving_record.train_driving(rows, config))
+                   train_driving=driving_record.train_driving(rows, config), closed_loop_test=run.closed_loop_test())
 
 
 @dataclass

@@ -112,6 +112,11 @@ class FramePerception:
             seg=np.zeros((w, w), np.uint8),
         )
 
+    def maps(self) -> np.ndarray:
+        """The frame's two maps as the cache stores them and an observation shows them: (2, w, w) uint8,
+        channel 0 the inverse depth, channel 1 the segmentation."""
+        return np.stack([self.inv_depth, self.seg]).astype(np.uint8, copy=False)
+
 
 @dataclass
 class LaneTable:
@@ -345,7 +350,7 @@ class CacheWriter:
         boxes = np.asarray(frame.boxes, np.float32).reshape(-1, 4)
         if not (len(boxes) == len(frame.classes) == len(frame.scores)):
             raise ValueError("boxes, classes and scores must have the same length")
-        chunk = np.stack([frame.inv_depth, frame.seg]).astype(np.uint8, copy=False).tobytes()
+        chunk = frame.maps().tobytes()
         self._maps_fh.write(chunk)
         self._maps_hash.update(chunk)
         self._boxes.append(boxes)

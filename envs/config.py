@@ -89,8 +89,10 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     return config
 
 
-def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
-    """The rule of every key, in the order they are checked (a bound read from another key is checked after it)."""
+def rules(c: Mapping[str, Any]) -> dict[str, Rule]:
+    """The rule of every key of :data:`DEFAULT_CONFIG`, in the order they are checked (a bound read from another key
+    is checked after it). Only ``w`` and ``chunk_size`` are read from ``c``, so another env's config that shares
+    keys with this one (SynthLoop-v0's) takes their rules from here."""
     w, size = c["w"], c["chunk_size"]
     between_0_and_w = number(lambda v: 0 < v < w, f"between 0 and w={w}")
     return {
@@ -125,7 +127,7 @@ def _rules(c: Mapping[str, Any]) -> dict[str, Rule]:
 
 
 def _validate(c: dict[str, Any]) -> None:
-    check(_rules(c), c, "config ")
+    check(rules(c), c, "config ")
     if c["split"] == "clip" and c["test_clips"] is None:
         raise ConfigError("config split='clip' needs test_clips=[clip, …]: the clips held out for test")
     if c["split"] == "chunk" and c["test_clips"] is not None:

@@ -20,6 +20,8 @@ from typing import NamedTuple
 import numpy as np
 from gymnasium import spaces
 
+from videodrive.envs.errors import ActionError
+
 #: The 17 steering angles of the paper, in degrees (90° = straight up the image).
 ANGLES_DEG: tuple[int, ...] = tuple(range(10, 171, 10))
 N_ANGLES = len(ANGLES_DEG)
@@ -90,6 +92,24 @@ def decode_scalars(v: np.ndarray, w: float, f_max: int) -> Scalars:
         float(v[4]) * w,
         float(v[5]) * 180.0,
     )
+
+
+def parse_action(action, f_max: int, space: spaces.Space) -> tuple[int, int]:
+    """``(speed, angle index)`` of an action of ``MultiDiscrete([f_max + 1, 17])``, or an :class:`ActionError` saying
+    what is wrong with it and what ``space`` (the env's action space, for the message) takes."""
+    try:
+        f, a = action
+        fi, ai = int(f), int(a)
+    except (TypeError, ValueError):
+        raise ActionError(
+            f"action {action!r} is not a pair [speed, angle index]; this env's action space is {space}"
+        ) from None
+    if fi != f or ai != a or not (0 <= fi <= f_max and 0 <= ai < N_ANGLES):
+        raise ActionError(
+            f"action {action!r} is out of range: speed must be an integer in 0..{f_max} and angle index "
+            f"in 0..{N_ANGLES - 1} (θ = 10°·(index + 1)); flat actions need the FlattenAction wrapper"
+        )
+    return fi, ai
 
 
 def flatten_action(speed: int, angle: int, n_angles: int = N_ANGLES) -> int:

@@ -129,6 +129,22 @@ def lane_extremes(xs_at_row: Sequence[float], w: float) -> tuple[float, float]:
     return l_lane, r_lane
 
 
+def road_extremes(xs_at_row: Sequence[float], w: float) -> tuple[float, float]:
+    """(l_lane, r_lane) for a camera that moves with the agent: the left-most and right-most lane x at the agent row
+    of all the frame's lanes, whichever side of the image centre they lie on; no lane at all gives (0.2w, 0.8w).
+
+    With lanes on both sides of the centre this is :func:`lane_extremes`. They differ where every lane lies on one
+    side: :func:`lane_extremes` gives the other side its fallback (a lane perception missed, seen from a camera in
+    the lane), this keeps the outermost lane there (the camera has left the road, and the agent with it, so the
+    off-road ending can see it).
+
+    See ``docs/design.md#closed-loop``.
+    """
+    if len(xs_at_row) == 0:
+        return FALLBACK_LEFT * w, FALLBACK_RIGHT * w
+    return min(xs_at_row), max(xs_at_row)
+
+
 def lane_centre(sorted_xs: Sequence[float], x: float, w: float) -> float:
     """l′ of the lane reward: the centre of the nearest lanes left and right of ``x``.
 

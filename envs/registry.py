@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 
-from videodrive.envs import VIDEO_DRIVE_ID, layout
+from videodrive.envs import SYNTH_LOOP_ID, VIDEO_DRIVE_ID, layout
 from videodrive.envs.errors import ConfigError, LayoutError
 from videodrive.envs.highway import ADAPTERS
 
@@ -44,7 +44,10 @@ class EnvEntry:
         return f"{NAMESPACE}/{self.name}"
 
 
-_BUILTIN = {env_id.split("/", 1)[1]: EnvEntry(env_id.split("/", 1)[1], "videodrive") for env_id in (VIDEO_DRIVE_ID, *ADAPTERS)}
+_BUILTIN = {
+    env_id.split("/", 1)[1]: EnvEntry(env_id.split("/", 1)[1], "videodrive")
+    for env_id in (VIDEO_DRIVE_ID, *ADAPTERS, SYNTH_LOOP_ID)
+}
 _PLUGINS: dict[str, EnvEntry] = {}
 
 

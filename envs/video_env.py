@@ -20,7 +20,7 @@ from videodrive.envs import collection, driving, layout, mdp
 from videodrive.envs.chunks import training_run_stop
 from videodrive.envs.collection import ClipTables
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
-from videodrive.envs.errors import ActionError, ResetNeeded
+from videodrive.envs.errors import ResetNeeded
 from videodrive.envs.sources import open_source
 
 
@@ -161,7 +161,7 @@ class VideoDriveEnv(gym.Env):
             raise ResetNeeded(
                 "step() called after the episode ended (or before the first reset); call env.reset() first"
             )
-        f_new, a = self._parse_action(action)
+        f_new, a = layout.parse_action(action, self.f_max, self.action_space)
         theta_new = float(layout.ANGLES_DEG[a])
         i, last = self._frame, self._stop - 1
         i_new = i + f_new
@@ -244,21 +244,6 @@ class VideoDriveEnv(gym.Env):
         self._clip, self.cache, self.n_frames = clip, t.cache, t.cache.n_frames
         self._maps, self._boxes, self._lanes = t.cache.maps, t.boxes, t.lanes
         self._theta_lane, self._left, self._right = t.theta_lane, t.left, t.right
-
-    def _parse_action(self, action) -> tuple[int, int]:
-        try:
-            f, a = action
-            fi, ai = int(f), int(a)
-        except (TypeError, ValueError):
-            raise ActionError(
-                f"action {action!r} is not a pair [speed, angle index]; this env's action space is {self.action_space}"
-            ) from None
-        if fi != f or ai != a or not (0 <= fi <= self.f_max and 0 <= ai < layout.N_ANGLES):
-            raise ActionError(
-                f"action {action!r} is out of range: speed must be an integer in 0..{self.f_max} and angle index "
-                f"in 0..{layout.N_ANGLES - 1} (θ = 10°·(index + 1)); flat actions need the FlattenAction wrapper"
-            )
-        return fi, ai
 
     def _intersection(self, x: float, frame: int, theta: float) -> float:
         c = self.config

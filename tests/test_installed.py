@@ -83,8 +83,9 @@ def test_evaluate_runs_on_a_data_folder_given_with_data(installed, tmp_path, ses
 
 def test_import_videodrive_registers_every_env_when_installed(installed, tmp_path):
     code = ("import gymnasium as gym, videodrive\n"
-            "for name in ('VideoDrive-v0', 'TorcsOval-v0', 'HighwayMeta-v0'): gym.spec('videodrive/' + name)\n"
-            "env = gym.make('videodrive.envs:videodrive/TorcsOval-v0'); env.reset(seed=0); print(videodrive.__file__)")
+            "for name in ('VideoDrive-v0', 'TorcsOval-v0', 'HighwayMeta-v0', 'SynthLoop-v0'): gym.spec('videodrive/' + name)\n"
+            "env = gym.make('videodrive.envs:videodrive/TorcsOval-v0'); env.reset(seed=0)\n"
+            "gym.make('videodrive/SynthLoop-v0', w=64, max_chunks=2).reset(seed=0); print(videodrive.__file__)")
     done = run(installed, "python", "-c", code, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert installed.parent in Path(done.stdout.strip()).parents

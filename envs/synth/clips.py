@@ -77,6 +77,18 @@ def perception_config(scenario: str, frames: int, seed: int, traffic: float) -> 
     }
 
 
+def clip_world(sc: Scenario, frames: int, seed: int, traffic: float, w: int) -> tuple[World, Renderer]:
+    """The world (warmed up, at the clip's first frame) and the renderer of a clip of ``frames`` frames of ``sc``.
+
+    Everything random is drawn from ``numpy`` Generators seeded only by (``seed``, scenario name), so the same
+    arguments give the same world; :func:`iter_clip` renders a clip from them, and a closed loop
+    (:mod:`videodrive.envs.loop`) starts from the same world as the clip of its scenario and seed.
+    """
+    world_ss, render_ss = np.random.SeedSequence([int(seed), zlib.crc32(sc.name.encode())]).spawn(2)
+    world = World.create(sc, world_ss, frames, traffic)
+    return world, Renderer(sc, w, np.random.default_rng(render_ss), world.road.length)
+
+
 def iter_clip(
     scenario: str, *, frames: int | None = None, seed: int = 0, traffic: float | None = None, w: int = DEFAULT_W
 ) -> Iterator[tuple[np.ndarray, FrameTruth, World]]:
@@ -89,9 +101,7 @@ def iter_clip(
     yielded live (it advances after each frame).
     """
     sc, n, dens = resolve(scenario, frames, seed, traffic, w)
-    world_ss, render_ss = np.random.SeedSequence([int(seed), zlib.crc32(sc.name.encode())]).spawn(2)
-    world = World.create(sc, world_ss, n, dens)
-    renderer = Renderer(sc, w, np.random.default_rng(render_ss), world.road.length)
+    world, renderer = clip_world(sc, n, seed, dens, w)
     for i in range(n):
         img, truth = renderer.render(world.road_frame(), world.s_cam, world.vehicles, i)
         yield img, truth, world

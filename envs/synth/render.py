@@ -274,6 +274,11 @@ class Renderer:
         img = cv2.subtract(cv2.add(img, pos), neg)
         return img, self._truth(rf, parts)
 
+    def truth(self, rf: RoadFrame, s_cam: float, vehicles: list[Vehicle]) -> FrameTruth:
+        """The ground truth of one instant without drawing its image: the :class:`FrameTruth` that
+        :meth:`render` returns for the same arguments (it is computed from the projected geometry alone)."""
+        return self._truth(rf, self._vehicle_parts(rf, s_cam, vehicles))
+
     def _draw_trees(self, img: np.ndarray, heading: float) -> None:
         """Paste the tree panorama at the horizon, scrolled by the camera heading."""
         off = int(round(heading * self.f)) % self._period

@@ -341,6 +341,17 @@ class World:
         """The road as the camera sees it now."""
         return self.road.frame(self.s_cam, self.x_cam)
 
+    def set_ego_lanes(self, lane_from: int, lane_to: int) -> None:
+        """Put the ego car in lanes ``lane_from``..``lane_to`` (the same lane twice: one lane; two neighbours: astride
+        their line) for the steps that follow: who follows it, whom it follows and which gaps it closes.
+
+        The clips never call it (their ego driver keeps the ego lane); a closed loop whose agent steers the ego car
+        across the road does (:mod:`videodrive.envs.loop`).
+        """
+        if not (0 <= lane_from < N_LANES and 0 <= lane_to < N_LANES):
+            raise ValueError(f"lanes {lane_from}, {lane_to} are not lanes of the {N_LANES}-lane road")
+        self.ego.lane_from, self.ego.lane_to, self.ego.progress = lane_from, lane_to, 1.0
+
     # ---------------------------------------------------------------- step
     def step(self) -> None:
         """Advance the world by one video frame (1/FPS s)."""
