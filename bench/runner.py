@@ -155,7 +155,8 @@ def _train_and_test(spec: RunSpec, run: Run, resume: bool) -> None:
     if spec.test:
         run.write_test(_test_episode(spec, agent, spec.env_spec, spec.env_config))
         if spec.closed_loop is not None:
-            run.write_closed_loop_test(_test_episode(spec, agent, spec.closed_loop, spec.closed_loop_config))
+            closed = _test_episode(spec, agent, spec.closed_loop, spec.closed_loop_config)
+            run.write_closed_loop_test({"env_spec": spec.closed_loop, "env_config": spec.closed_loop_config, **closed})
 
 
 def _test_episode(spec: RunSpec, agent: Agent, env_spec: str, env_config: dict[str, Any]) -> dict[str, Any]:
