@@ -32,6 +32,8 @@ from videodrive.bench.tables import MISSING, Grid, RunData, header, write_table
 METRICS = (("R", "reward"), ("RC", "route_completion"), ("DS", "driving_score"))
 #: The three columns: the test episodes each reads.
 OPEN, CLIP_TO_LOOP, LOOP = "open loop", "clip → closed loop", "closed loop"
+#: The table's title.
+TITLE = "The open-loop gap: recorded clip → closed loop"
 
 
 @dataclass(frozen=True)
@@ -88,39 +90,55 @@ def metric(grid: Grid, scenario: Scenario, agent: str, column: str, key: str) ->
     return Metric.of(seeds, values) if seeds else None
 
 
-def _cell_lines(cell: dict[str, Metric | None]) -> str:
+#: The three columns in their order, with the prefix of their CSV fields.
+COLUMNS = ((OPEN, "open"), (CLIP_TO_LOOP, "clip_to_loop"), (LOOP, "loop"))
+#: A cell: each of :data:`METRICS`' names → its :class:`Metric` (None: no seed has it).
+Cell = dict[str, Metric | None]
+
+
+def rows(grid: Grid) -> list[tuple[str, str, dict[str, Cell]]]:
+    """``(scenario, agent, {column: cell})`` for each (scenario, agent) with a test episode in some column."""
+    out = []
+    for sc in scenarios(grid):
+        for agent in grid.agents:
+            cells = {col: {name: metric(grid, sc, agent, col, key) for name, key in METRICS} for col, _ in COLUMNS}
+            if any(m is not None for cell in cells.values() for m in cell.values()):
+                out.append((sc.name, agent, cells))
+    return out
+
+
+def cell_lines(cell: Cell) -> list[str]:
+    """A cell's text lines (``R …``, ``RC …``, ``DS …``); ``[—]`` when it has none of them."""
     if all(m is None for m in cell.values()):
-        return MISSING
-    return "<br>".join(MISSING if m is None else m.text(name) for name, m in cell.items())
+        return [MISSING]
+    return [MISSING if m is None else m.text(name) for name, m in cell.items()]
+
+
+def intro(grid: Grid) -> str:
+    """What the table shows (without the store header)."""
+    return ("Each synthetic scenario is a world the recorded clip was rendered from. *open loop*: agents trained on "
+            "the recorded clip (VideoDrive-v0 on `synthetic:<scenario>`), tested on it; *clip → closed loop*: the "
+            f"same policies tested in the closed loop of that world (SynthLoop-v0, `{loop_spec('<scenario>')}`: the "
+            "view is rendered from where the agent drives and the traffic reacts as its config says); *closed loop*: "
+            "agents trained in the closed loop, tested there. Each test episode plays the scenario's whole length "
+            "from frame 0 with the fixed initialisation. *R* the test reward, *RC* the route completion, *DS* the "
+            "driving score: mean ± std over seeds, the IQM over seeds and its 95 % percentile-bootstrap interval. "
+            f"{MISSING}: no finished run with that test episode.")
 
 
 def closed_loop_table(grid: Grid, out: Path) -> list[Path]:
     """``closed_loop.{md,csv,tex}``: each (scenario, agent) in the open loop, clip → closed loop and closed loop."""
-    columns = ["scenario", "agent", OPEN, CLIP_TO_LOOP, LOOP]
-    rows, records = [], []
-    for sc in scenarios(grid):
-        for agent in grid.agents:
-            cells = {col: {name: metric(grid, sc, agent, col, key) for name, key in METRICS}
-                     for col in (OPEN, CLIP_TO_LOOP, LOOP)}
-            if all(m is None for cell in cells.values() for m in cell.values()):
-                continue
-            rows.append([sc.name, display_name(agent)] + [_cell_lines(cells[col]) for col in (OPEN, CLIP_TO_LOOP, LOOP)])
-            record: dict[str, Any] = {"scenario": sc.name, "agent": display_name(agent)}
-            for col, prefix in ((OPEN, "open"), (CLIP_TO_LOOP, "clip_to_loop"), (LOOP, "loop")):
-                for name, key in METRICS:
-                    m = cells[col][name]
-                    record.update(m.record(f"{prefix}_{key}") if m is not None else {f"{prefix}_{key}_seeds": 0})
-            records.append(record)
-    intro = (header(grid, "the open-loop gap (not in the paper).") + "\n\n"
-             "Each synthetic scenario is a world the recorded clip was rendered from. *open loop*: agents trained on "
-             "the recorded clip (VideoDrive-v0 on `synthetic:<scenario>`), tested on it; *clip → closed loop*: the "
-             f"same policies tested in the closed loop of that world (SynthLoop-v0, `{loop_spec('<scenario>')}`: the "
-             "view is rendered from where the agent drives and the traffic reacts as its config says); *closed loop*: "
-             "agents trained in the closed loop, tested there. Each test episode plays the scenario's whole length "
-             "from frame 0 with the fixed initialisation. *R* the test reward, *RC* the route completion, *DS* the "
-             "driving score: mean ± std over seeds, the IQM over seeds and its 95 % percentile-bootstrap interval. "
-             f"{MISSING}: no finished run with that test episode.")
-    return write_table(out, "closed_loop", "The open-loop gap: recorded clip → closed loop", intro, columns, rows, records)
+    table, records = [], []
+    for scenario, agent, cells in rows(grid):
+        table.append([scenario, display_name(agent)] + ["<br>".join(cell_lines(cells[col])) for col, _ in COLUMNS])
+        record: dict[str, Any] = {"scenario": scenario, "agent": display_name(agent)}
+        for col, prefix in COLUMNS:
+            for name, key in METRICS:
+                m = cells[col][name]
+                record.update(m.record(f"{prefix}_{key}") if m is not None else {f"{prefix}_{key}_seeds": 0})
+        records.append(record)
+    text = header(grid, "the open-loop gap (not in the paper).") + "\n\n" + intro(grid)
+    return write_table(out, "closed_loop", TITLE, text, ["scenario", "agent"] + [col for col, _ in COLUMNS], table, records)
 
 
 def gap_comparisons(grid: Grid, key: str) -> list[tuple[str, stats.Comparison]]:
@@ -136,4 +154,5 @@ def gap_comparisons(grid: Grid, key: str) -> list[tuple[str, stats.Comparison]]:
     return out
 
 
-__all__ = ["CLIP_TO_LOOP", "LOOP", "OPEN", "Scenario", "applies", "closed_loop_table", "gap_comparisons", "scenarios"]
+__all__ = ["CLIP_TO_LOOP", "COLUMNS", "LOOP", "OPEN", "Scenario", "applies", "cell_lines", "closed_loop_table",
+           "gap_comparisons", "intro", "rows", "scenarios"]

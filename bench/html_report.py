@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from videodrive.agents import IntelligentAgent, display_name
+from videodrive.bench import closed_loop_tables as cl
 from videodrive.bench import driving_tables as dt
 from videodrive.bench import replay
 from videodrive.bench.paper import page_data as paper_page_data
@@ -155,8 +156,24 @@ def driving_views(grid: Grid) -> list[TableView]:
     ]
 
 
+def closed_loop_views(grid: Grid) -> list[TableView]:
+    """The open-loop gap (:mod:`videodrive.bench.closed_loop_tables`) when the store has closed-loop tests: its cells
+    as the markdown has them, each sorting by its mean driving score, the highest of a row marked."""
+    if not cl.applies(grid):
+        return []
+    rows = []
+    for scenario, agent, cells in cl.rows(grid):
+        ds = [cells[col]["DS"] for col, _ in cl.COLUMNS]
+        row = [Cell(cl.cell_lines(cells[col]), None if m is None else m.mean) for (col, _), m in zip(cl.COLUMNS, ds)]
+        mark_best(row)
+        rows.append([Cell([scenario]), Cell([display_name(agent)])] + row)
+    return [TableView("closed_loop", cl.TITLE, cl.intro(grid).replace("`", "") + " ★: the row's highest mean driving "
+                      "score.", ["scenario", "agent"] + [col for col, _ in cl.COLUMNS], rows)]
+
+
 def table_views(grid: Grid, out: Path) -> list[TableView]:
-    """Tables 1 and 2, Table 3 when the store holds collections that hold a clip out, and the driving tables."""
+    """Tables 1 and 2, Table 3 when the store holds collections that hold a clip out, the driving tables and the
+    open-loop gap when the store has closed-loop tests."""
     table3 = [] if not generalisation_envs(grid) else [
         table_view(grid, out, "table3", "Table 3: test reward per 100 frames on an unseen clip",
                    "Trained on every clip of a collection but one, tested on that held-out clip whole with the fixed "
@@ -171,7 +188,7 @@ def table_views(grid: Grid, out: Path) -> list[TableView]:
                    "Total reward of the test episode over the whole video with the fixed initialisation, mean ± std "
                    "over seeds; frames: the video's frame count (n/a: a simulator, whose test is one fixed-seed "
                    "episode).", frames=True),
-    ] + table3 + driving_views(grid)
+    ] + table3 + driving_views(grid) + closed_loop_views(grid)
 
 
 # ---------------------------------------------------------------- curves

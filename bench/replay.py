@@ -106,14 +106,14 @@ def data_folder() -> Path | None:
 
 
 def clip_source(env_spec: str, data: Path | None) -> str | None:
-    """The video a stored ``env_spec`` plays on this machine: ``synthetic:<scenario>`` (and a registered env's
-    name) as it is, a path where it is or in the data folder, else None (the clip is not here); a collection's
+    """The video a stored ``env_spec`` plays on this machine: ``synthetic:<scenario>`` (and ``loop:<scenario>``, a
+    registered env's name) as it is, a path where it is or in the data folder, else None (the clip is not here); a collection's
     spec with each of its clips (or its folder) so located, or None when one is not here."""
     parsed = parse_env_spec(env_spec)
     if parsed.collection is not None:
         found = [clip_source(s, data) for s in parsed.collection.sources]
         return None if None in found else parsed.collection.with_sources(found).text
-    return env_spec if parsed.kind in ("synthetic", "registered") else locate(env_spec, data)
+    return env_spec if parsed.kind in ("synthetic", "loop", "registered") else locate(env_spec, data)
 
 
 def missing_clips(env_spec: str, data: Path | None) -> list[str]:

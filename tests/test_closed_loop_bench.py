@@ -97,6 +97,7 @@ def test_the_closed_loop_table_and_claim_read_the_records(closed_loop_store):
     table = (reports / "closed_loop.md").read_text()
     assert "| scenario | agent | open loop | clip → closed loop | closed loop |" in table
     assert "(closed_loop.md)" in (reports / "bench.md").read_text()
+    assert "The open-loop gap: recorded clip → closed loop" in (reports / "index.html").read_text()
     rows = {r["agent"]: r for r in csv.DictReader(open(reports / "closed_loop.csv"))}
     assert sorted(rows) == ["Intelligent", "PG-MA", "Random"]
     for agent in ("pg-ma", "random"):
