@@ -16,7 +16,8 @@ the reports folder), links to the driving tables (the test episodes' route compl
 other reports, and the verdicts of each claim, on the reward and on the driving score. The main table is
 the test drive's (route completion / driving score) for a store trained on a reward other than the paper's (the
 ``driving`` profile), whose Table 1 is on another scale; Table 3 for a store whose collections hold a clip out (the
-``generalise`` profile); else Table 1.
+``generalise`` profile); the open-loop gap for a store with closed-loop tests (the ``closed-loop`` profile); else
+Table 1.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from videodrive.agents import display_name
-from videodrive.bench import driving_tables, stats
+from videodrive.bench import closed_loop_tables, driving_tables, stats
 from videodrive.bench.env_specs import env_label
 from videodrive.bench.machine_speed import REFERENCE_ENV
 from videodrive.bench.slices import speed_of
@@ -113,6 +114,22 @@ def driving_lines(grid: Grid, reports: str) -> list[str]:
     return lines
 
 
+def closed_loop_lines(grid: Grid, reports: str) -> list[str]:
+    """The open-loop gap (:mod:`~videodrive.bench.closed_loop_tables`) compact: per scenario and agent, the test route
+    completion / driving score, mean over seeds, on the recorded clip, of the same policies in its closed loop, and
+    of policies trained in the closed loop."""
+    pair = lambda cell: " / ".join(MISSING if (m := cell[name]) is None or m.mean is None else f"{m.mean:.2f}"  # noqa: E731
+                                   for name in ("RC", "DS"))
+    lines = [f"**The open-loop gap**, test route completion / driving score in [0, 1], mean over seeds "
+             f"({link(reports, 'closed_loop.md')} adds the test reward, the spread and the IQM intervals):", "",
+             "| scenario | agent | " + " | ".join(col for col, _ in closed_loop_tables.COLUMNS) + " |",
+             "|---" * (len(closed_loop_tables.COLUMNS) + 2) + "|"]
+    for scenario, agent, cells in closed_loop_tables.rows(grid):
+        lines.append(f"| {scenario} | {display_name(agent)} | "
+                     + " | ".join(pair(cells[col]) for col, _ in closed_loop_tables.COLUMNS) + " |")
+    return lines
+
+
 def claim_line(v) -> str:
     """A claim's verdicts: ``- <claim>: **reproduced** on the reward, **inconclusive** on the driving score``."""
     driving = f", **{v.driving_verdict}** on the driving score" if v.driving_verdict else ""
@@ -156,7 +173,11 @@ def results_block(grid: Grid, reports: str) -> str:
     reports folder as the README sees it). :func:`driving_lines` is the driving table in the same compact form, for
     a page that quotes it; the block links it instead, to stay short."""
     lines = [facts_line(grid), ""]
-    if other_rewards(grid):
+    if closed_loop_tables.applies(grid):
+        lines += closed_loop_lines(grid, reports)
+        lines += ["", f"Also {link(reports, 'table1.md')}, {link(reports, 'driving_test.md')}, "
+                  f"{link(reports, 'index.html', 'the page')}. Claims ({link(reports, 'claims.md')}):", ""]
+    elif other_rewards(grid):
         lines += driving_lines(grid, reports)
         lines += ["", f"Reward ({', '.join(other_rewards(grid))}, not the paper's): {link(reports, 'table1.md')}, "
                   f"{link(reports, 'table2.md')}, {link(reports, 'index.html', 'the page')}. "

@@ -147,6 +147,23 @@ def test_driving_off_the_road_ends_the_episode_off_road():
     assert raw[-1][2]["termination"] is None and len(raw) == 21
 
 
+def test_the_lane_edges_are_the_lines_of_the_lane_the_episode_started_in():
+    """lane_edges="lane" (the default): l_lane and r_lane are where the start lane's two lines cross the agent row,
+    the same lines the rendered lanes show; leaving that lane for the next ends the episode off the road, which
+    lane_edges="road" (the carriageway) allows."""
+    env = make(mode="test")
+    assert env.config["lane_edges"] == "lane"
+    _, info = env.reset()
+    xs = env._view.xs
+    assert min(abs(x - info["l_lane"]) for x in xs) < 0.5 and min(abs(x - info["r_lane"]) for x in xs) < 0.5
+    assert info["l_lane"] < info["x"] < info["r_lane"] and 40 < info["r_lane"] - info["l_lane"] < 120
+    steps = change_lane_left(make(mode="test"), 40)
+    assert steps[-1][1]["termination"] == mdp.OFF_ROAD and len(steps) < 12
+    assert steps[-1][1]["x_cam"] < -LANE_WIDTH_M / 2  # it had left the start lane
+    road = change_lane_left(make(mode="test", lane_edges="road"), 40)
+    assert len(road) == 41 and road[-1][1]["termination"] is None
+
+
 def test_the_motion_formulas_pixels_become_metres_through_the_camera_at_the_agent_row():
     w, y = 224, mdp.agent_row(224, 40.0)
     mpp = pose.metres_per_pixel(CAMERA, w, y)
@@ -212,8 +229,9 @@ def test_the_traffic_reacts_to_the_ego_car_in_another_lane_and_replays_otherwise
     hold = [[3, STRAIGHT]] * 20
     react, replay = play(make(mode="test", traffic="react"), hold), play(make(mode="test", traffic="replay"), hold)
     assert all(np.array_equal(a["map"], b["map"]) for (a, _, _), (b, _, _) in zip(react, replay))
-    react, replay = change_lane_left(make(mode="test", traffic="react"), 40), change_lane_left(
-        make(mode="test", traffic="replay"), 40)
+    # lane_edges="road": only leaving the carriageway ends the episode, so the agent may change lanes
+    react, replay = change_lane_left(make(mode="test", traffic="react", lane_edges="road"), 40), change_lane_left(
+        make(mode="test", traffic="replay", lane_edges="road"), 40)
     assert len(react) == len(replay) == 41
     assert all(i["x_cam"] < -LANE_WIDTH_M / 2 for _, i in react[5:])  # in the left lane from the 5th step on
     # the same steering (θ_lane differs by a hair where the road bends), in another world

@@ -20,10 +20,12 @@ from videodrive.envs.synth.scenarios import SCENARIOS
 #: What the traffic does: "react" (its car-following reacts to the ego car where the agent drives it) or
 #: "replay" (it moves as in the scenario's clip, ignoring the agent).
 TRAFFIC_MODES = ("react", "replay")
-#: How l_lane and r_lane are formed from the rendered lanes: "road" (the outermost lanes, whichever side of the image
-#: centre: :func:`~videodrive.envs.mdp.road_extremes`) or "raw" (the paper's, split at the image centre:
-#: :func:`~videodrive.envs.mdp.lane_extremes`, as VideoDrive-v0's default).
-LANE_EDGES = ("road", "raw")
+#: How l_lane and r_lane are formed: "lane" (the two painted lines of the lane the episode started in, seen from
+#: the current pose: leaving it ends the episode off the road, as leaving the recording car's lane does on a recorded
+#: clip), "road" (the outermost rendered lanes, whichever side of the image centre:
+#: :func:`~videodrive.envs.mdp.road_extremes`: only leaving the carriageway ends it) or "raw" (the paper's split at
+#: the image centre, :func:`~videodrive.envs.mdp.lane_extremes`, which a camera riding with the agent never leaves).
+LANE_EDGES = ("lane", "road", "raw")
 
 #: The VideoDrive-v0 keys SynthLoop-v0 takes, with VideoDrive-v0's defaults and meanings (envs/config.py). Not
 #: taken: the perception and cache keys (the ground truth is computed, not perceived), the clip collection's keys
@@ -41,8 +43,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "world_seed": 0,  # seed of its road and traffic; 0: the world of the scenario's built-in clip
     # "react": the traffic's car-following reacts to the ego car the agent drives; "replay": it moves as in the clip
     "traffic": "react",
-    # "road": l_lane, r_lane are the outermost rendered lanes; "raw": the paper's, split at the image centre
-    "lane_edges": "road",
+    # "lane": l_lane, r_lane are the lines of the lane the episode started in; "road": the outermost rendered lanes;
+    # "raw": the paper's split at the image centre (docs/design.md#closed-loop)
+    "lane_edges": "lane",
     # the rest as in VideoDrive-v0 (envs/config.py): frame and agent, actions, motion, reward, episode end, chunks
     **{key: VIDEO_DRIVE_CONFIG[key] for key in SHARED_KEYS},
 }

@@ -98,6 +98,7 @@ class SynthLoopEnv(gym.Env):
         self._frame = self._stop = 0
         self._chunk: int | None = None
         self._x = self._x_cam = 0.0
+        self._lane_lines = pose.lane_lines(pose.lane_of(0.0))
         self._f = 0
         self._theta = 90.0
         self._m = 0.0
@@ -127,6 +128,7 @@ class SynthLoopEnv(gym.Env):
         self._chunk = None if k is None else int(k)
         self._world = self._scene.recorded(start)
         self._x_cam = float(self._world.x_cam)  # where the clip's driver is at the start
+        self._lane_lines = pose.lane_lines(pose.lane_of(self._x_cam))  # the lane it starts in (lane_edges="lane")
         self._view = self._observe()
         left, right = self._view.left, self._view.right
         if c["mode"] == "test":
@@ -210,7 +212,16 @@ class SynthLoopEnv(gym.Env):
     def _observe(self) -> View:
         """The ground truth of the current pose, as the MDP reads it."""
         truth = self._scene.truth(self._world, self._x_cam)
-        return view_of(truth.perception(), self.y_agent, self.w, self._scene.theta_mode, self.config["lane_edges"])
+        edges = self.config["lane_edges"]
+        lane = self._start_lane_x() if edges == "lane" else None
+        return view_of(truth.perception(), self.y_agent, self.w, self._scene.theta_mode, edges, lane)
+
+    def _start_lane_x(self) -> tuple[float, float]:
+        """The x's at the agent row of the two lines of the lane the episode started in, from the current pose (a
+        line the road's sampling does not reach at that row takes the paper's fallback of its side)."""
+        left, right = (self._scene.line_x(self._world, self._x_cam, offset, self.y_agent) for offset in self._lane_lines)
+        return (mdp.FALLBACK_LEFT * self.w if left is None else left,
+                mdp.FALLBACK_RIGHT * self.w if right is None else right)
 
     def _lane_centre(self, view: View) -> float:
         """l′ of the view for the agent's x, as ``lane_centre`` forms it (docs/design.md#lane-centre)."""

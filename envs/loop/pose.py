@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from videodrive.envs.camera import Camera
-from videodrive.envs.synth.scenarios import EGO_LANE, LANE_WIDTH_M, N_LANES
+from videodrive.envs.synth.scenarios import EGO_LANE, LANE_WIDTH_M, N_LANES, lane_centre_offset
 
 
 def metres_per_pixel(camera: Camera, w: int, y: float) -> float:
@@ -41,3 +41,9 @@ def occupied_lanes(offset_m: float, width_m: float) -> tuple[int, int]:
     """(left lane, right lane) a car ``width_m`` wide centred at ``offset_m`` covers: one lane twice, or the two
     lanes of the line it sits astride."""
     return lane_of(offset_m - width_m / 2), lane_of(offset_m + width_m / 2)
+
+
+def lane_lines(lane: int) -> tuple[float, float]:
+    """The lateral offsets (m from the ego lane's centre) of the two painted lines that bound ``lane``: (left, right)."""
+    centre = lane_centre_offset(lane)
+    return centre - LANE_WIDTH_M / 2, centre + LANE_WIDTH_M / 2

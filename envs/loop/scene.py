@@ -40,14 +40,20 @@ class View:
     right: float
 
 
-def view_of(frame: FramePerception, y_agent: float, w: int, theta: str, lane_edges: str) -> View:
+def view_of(frame: FramePerception, y_agent: float, w: int, theta: str, lane_edges: str,
+            lane: tuple[float, float] | None = None) -> View:
     """The :class:`View` of one frame's perception at agent row ``y_agent``: the maps as a cache stores them, the boxes
     as the env's hot path reads them, θ_lane (formed as ``theta`` says) and the lane x's as a cache's lane table
-    forms them; l_lane and r_lane as ``lane_edges`` says ("road": :func:`~videodrive.envs.mdp.road_extremes`,
-    "raw": the lane table's :func:`~videodrive.envs.mdp.lane_extremes`)."""
+    forms them; l_lane and r_lane as ``lane_edges`` says ("lane": ``lane``, the x's of the two lines of the lane the
+    episode started in; "road": :func:`~videodrive.envs.mdp.road_extremes`, "raw": the lane table's
+    :func:`~videodrive.envs.mdp.lane_extremes`)."""
     table = lane_table([frame.lanes], y_agent, w, theta)
     xs = table.xs[0]
-    if lane_edges == "road":
+    if lane_edges == "lane":
+        if lane is None:
+            raise ValueError("lane_edges='lane' needs the x's of the start lane's lines (lane=(left, right))")
+        left, right = lane
+    elif lane_edges == "road":
         left, right = mdp.road_extremes(xs, w)
     else:
         left, right = float(table.left[0]), float(table.right[0])
@@ -94,6 +100,11 @@ class Scene:
         """The ground truth of a camera at the world's ego car (``world.s_cam``), ``x_cam`` m right of the ego lane's
         centre line and facing along the road."""
         return self.renderer.truth(world.road.frame(world.s_cam, x_cam), world.s_cam, world.vehicles)
+
+    def line_x(self, world: World, x_cam: float, offset_m: float, y: float) -> float | None:
+        """Where the painted line at lateral ``offset_m`` crosses row ``y`` (w×w) seen from the same pose as
+        :meth:`truth` (:meth:`~videodrive.envs.synth.render.Renderer.line_x`: inside the frame or beside it)."""
+        return self.renderer.line_x(world.road.frame(world.s_cam, x_cam), offset_m, y)
 
     def image(self, world: World, x_cam: float, index: int) -> np.ndarray:
         """The dashcam image (RGB uint8, source size) of the same pose; ``index`` picks the sensor-noise tile."""

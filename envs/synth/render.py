@@ -540,6 +540,24 @@ class Renderer:
             seg=seg,
         )
 
+    def _line_uv(self, rf: RoadFrame, offset_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The painted line at lateral ``offset_m`` (m right of the ego lane's centre) sampled along the road and
+        projected: its source-image rows v, ascending, and columns u there."""
+        px, pz = rf.to_camera(self._lane_d, offset_m)
+        uv = self.project(px, pz)
+        order = np.argsort(uv[:, 1])
+        return uv[order, 1], uv[order, 0]
+
+    def line_x(self, rf: RoadFrame, offset_m: float, y: float) -> float | None:
+        """The x (w×w) where the line at lateral ``offset_m`` crosses row ``y`` of the w×w frame, inside the frame or
+        not (a line beside the frame lies left of 0 or right of w); None where the road at that row is nearer or
+        farther than the line is sampled."""
+        v_sorted, u_sorted = self._line_uv(rf, offset_m)
+        v = y / self.sy
+        if not v_sorted[0] <= v <= v_sorted[-1]:
+            return None
+        return float(np.interp(v, v_sorted, u_sorted) * self.sx)
+
     def _lanes(self, rf: RoadFrame) -> tuple[list[np.ndarray], list[str]]:
         """One polyline per painted line: its x at the anchor rows it is visible on, near to far, at w×w.
 
@@ -550,11 +568,7 @@ class Renderer:
         """
         lanes, kinds = [], []
         for x, kind in LANE_LINES:
-            px, pz = rf.to_camera(self._lane_d, x)
-            uv = self.project(px, pz)
-            u, v = uv[:, 0], uv[:, 1]
-            order = np.argsort(v)
-            v_sorted, u_sorted = v[order], u[order]
+            v_sorted, u_sorted = self._line_uv(rf, x)
             inside_v = (self._anchor_v >= v_sorted[0]) & (self._anchor_v <= v_sorted[-1])
             u_at = np.interp(self._anchor_v, v_sorted, u_sorted)
             ok = inside_v & (u_at >= 0.0) & (u_at <= self.width)
