@@ -164,6 +164,33 @@ def test_the_lane_edges_are_the_lines_of_the_lane_the_episode_started_in():
     assert len(road) == 41 and road[-1][1]["termination"] is None
 
 
+def held_heading(angle: float, steps: int, **config) -> list[float]:
+    """x_cam after each of ``steps`` steps at speed 3 holding θ′ = ``angle`` on straight-day's test episode, until
+    it ends."""
+    env = make(mode="test", **config)
+    env.reset()
+    out = []
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step([3, layout.angle_index(angle)])
+        out.append(info["x_cam"])
+        if terminated or truncated:
+            break
+    return out
+
+
+def test_a_heading_along_the_road_keeps_its_place_and_one_off_it_leaves_the_lane():
+    """heading_reference="road" (the default): θ′ is measured against the road's direction, so 90° on a straight
+    road keeps the lateral place and 100° drifts steadily left until the box leaves the start lane; measured against
+    the view's own θ_lane ("view") the lanes lean as the camera drifts, and the same 100° settles about a metre left."""
+    along = held_heading(90.0, 200)
+    assert len(along) == 200 and max(abs(v) for v in along) < 0.3
+    off = held_heading(100.0, 200)
+    assert len(off) < 150 and off[-1] < -LANE_WIDTH_M / 2 and np.all(np.diff(off) < 0)
+    view = held_heading(100.0, 200, heading_reference="view")
+    assert len(view) == 200 and -LANE_WIDTH_M / 2 < view[-1] < -0.5
+    assert abs(view[-1] - view[-20]) < 0.05  # settled
+
+
 def test_the_motion_formulas_pixels_become_metres_through_the_camera_at_the_agent_row():
     w, y = 224, mdp.agent_row(224, 40.0)
     mpp = pose.metres_per_pixel(CAMERA, w, y)
@@ -211,11 +238,12 @@ def test_the_ground_truth_needs_no_drawing():
 
 
 def change_lane_left(env: SynthLoopEnv, steps: int):
-    """Steer hard left for 3 steps (into the left lane), then along the lanes (θ′ = θ_lane): [(obs, info)]."""
+    """Steer hard left for 3 steps (into the left lane), then along the road (θ′ = the θ_lane it is measured
+    against): [(obs, info)]."""
     obs, info = env.reset()
     out = [(obs, info)]
     for k in range(steps):
-        angle = layout.N_ANGLES - 1 if k < 3 else layout.angle_index(info["theta_lane"])
+        angle = layout.N_ANGLES - 1 if k < 3 else layout.angle_index(info["theta_reference"])
         obs, _, terminated, truncated, info = env.step([3, angle])
         out.append((obs, info))
         if terminated or truncated:

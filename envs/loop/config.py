@@ -26,6 +26,11 @@ TRAFFIC_MODES = ("react", "replay")
 #: :func:`~videodrive.envs.mdp.road_extremes`: only leaving the carriageway ends it) or "raw" (the paper's split at
 #: the image centre, :func:`~videodrive.envs.mdp.lane_extremes`, which a camera riding with the agent never leaves).
 LANE_EDGES = ("lane", "road", "raw")
+#: Which θ_lane the motion formula and the lane reward measure the agent's heading θ′ against: "road" (the road's
+#: direction where the car is: θ_lane seen from the middle of the road, as the recorded clip reads it, so a heading
+#: along the road keeps the car's lateral place) or "view" (θ_lane of the agent's own view, whose lanes lean as the
+#: camera leaves the middle, so a held heading settles where the lanes lean as much: an image-space feedback no car has).
+HEADING_REFERENCES = ("road", "view")
 
 #: The VideoDrive-v0 keys SynthLoop-v0 takes, with VideoDrive-v0's defaults and meanings (envs/config.py). Not
 #: taken: the perception and cache keys (the ground truth is computed, not perceived), the clip collection's keys
@@ -46,6 +51,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     # "lane": l_lane, r_lane are the lines of the lane the episode started in; "road": the outermost rendered lanes;
     # "raw": the paper's split at the image centre (docs/design.md#closed-loop)
     "lane_edges": "lane",
+    # "road": θ′ is measured against the road's direction (the recorded clip's θ_lane); "view": against the view's
+    "heading_reference": "road",
     # the rest as in VideoDrive-v0 (envs/config.py): frame and agent, actions, motion, reward, episode end, chunks
     **{key: VIDEO_DRIVE_CONFIG[key] for key in SHARED_KEYS},
 }
@@ -60,6 +67,7 @@ def rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "world_seed": integer(0),
         "traffic": one_of(TRAFFIC_MODES),
         "lane_edges": one_of(LANE_EDGES),
+        "heading_reference": one_of(HEADING_REFERENCES),
     }
 
 

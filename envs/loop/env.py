@@ -3,8 +3,9 @@
 VideoDrive-v0's agent steers a box over a recorded drive; here the camera rides with the agent. Each step the
 agent's action [f′, θ′] moves the world on by f′ video frames (the traffic steps f′ times and the ego car, which
 carries the camera, drives on at its own speed for f′/FPS s) and moves the ego car across the road by the motion
-formula's pixels (:data:`~videodrive.envs.mdp.MOTIONS`, from the current frame's θ_lane) converted to metres at the
-agent row through the camera model (:func:`~videodrive.envs.loop.pose.metres_per_pixel`). The new frame's ground
+formula's pixels (:data:`~videodrive.envs.mdp.MOTIONS`, with θ′ measured against the current frame's θ_lane of the
+road's direction, or of the agent's view: ``heading_reference``) converted to metres at the agent row through the
+camera model (:func:`~videodrive.envs.loop.pose.metres_per_pixel`). The new frame's ground
 truth, rendered from that pose, is the observation, and the reward and the ending are VideoDrive-v0's functions of
 it (:mod:`videodrive.envs.mdp`).
 
@@ -53,7 +54,8 @@ class SynthLoopEnv(gym.Env):
     * action: ``MultiDiscrete([f_max + 1, 17])``, observation ``{"map": uint8 (2, w, w), "scalars": float32 (6,)}``:
       VideoDrive-v0's spaces at the same config (:mod:`videodrive.envs.layout`);
     * ``info``: VideoDrive-v0's keys (``clip`` is ``synthetic:<scenario>``), ``x_cam`` (the camera's lateral
-      offset from the ego lane's centre line, m) and, on the step that ends the episode, ``driving``.
+      offset from the ego lane's centre line, m), ``theta_reference`` (the θ_lane the heading is measured against,
+      as ``heading_reference`` says) and, on the step that ends the episode, ``driving``.
 
     ``mode="train"`` resets to a random train chunk of the scenario's clip length (its chunks cut and split as
     VideoDrive-v0 cuts and splits a clip's), the world as the clip records it at the chunk's first frame, the
@@ -98,6 +100,7 @@ class SynthLoopEnv(gym.Env):
         self._frame = self._stop = 0
         self._chunk: int | None = None
         self._x = self._x_cam = 0.0
+        self._heading_reference = 90.0  # θ_lane that θ′ is measured against at the current frame (_observe)
         self._lane_lines = pose.lane_lines(pose.lane_of(0.0))
         self._f = 0
         self._theta = 90.0
@@ -156,7 +159,7 @@ class SynthLoopEnv(gym.Env):
         i, last = self._frame, self._stop - 1
         truncated = i + f_new > last
         advanced = min(i + f_new, last) - i
-        dx = self._move(self._x, advanced, theta_new, self._view.theta_lane, c["pixels_per_frame"]) - self._x
+        dx = self._move(self._x, advanced, theta_new, self._heading_reference, c["pixels_per_frame"]) - self._x
         x_cam = self._x_cam + dx * self.metres_per_pixel
         self._x_cam = float(min(max(x_cam, -LATERAL_LIMIT_M), LATERAL_LIMIT_M))
         self._advance(advanced)
@@ -164,7 +167,7 @@ class SynthLoopEnv(gym.Env):
         x = self._x
         m_new = self._intersection(view, theta_new)
         l_prime = self._lane_centre(view)
-        lane_r = mdp.lane_reward(theta_new, view.theta_lane, l_prime, x, self.w, self._weights)
+        lane_r = mdp.lane_reward(theta_new, self._heading_reference, l_prime, x, self.w, self._weights)
         self._rest = self._rest + 1 if f_new == 0 else 0
         reason = mdp.termination_reason(
             m_new, x, c["agent_width"], view.left, view.right, self._rest, c["collision_threshold"], c["rest_limit"],
@@ -210,11 +213,15 @@ class SynthLoopEnv(gym.Env):
             world.step()
 
     def _observe(self) -> View:
-        """The ground truth of the current pose, as the MDP reads it."""
+        """The ground truth of the current pose, as the MDP reads it; and the θ_lane the agent's heading is measured
+        against there (``heading_reference``)."""
         truth = self._scene.truth(self._world, self._x_cam)
         edges = self.config["lane_edges"]
         lane = self._start_lane_x() if edges == "lane" else None
-        return view_of(truth.perception(), self.y_agent, self.w, self._scene.theta_mode, edges, lane)
+        view = view_of(truth.perception(), self.y_agent, self.w, self._scene.theta_mode, edges, lane)
+        road = self.config["heading_reference"] == "road"
+        self._heading_reference = self._scene.road_theta_lane(self._world, self.y_agent) if road else view.theta_lane
+        return view
 
     def _start_lane_x(self) -> tuple[float, float]:
         """The x's at the agent row of the two lines of the lane the episode started in, from the current pose (a
@@ -256,6 +263,7 @@ class SynthLoopEnv(gym.Env):
             "clip": self.clip_name,
             "termination": reason,
             "x_cam": self._x_cam,
+            "theta_reference": self._heading_reference,
         }
 
 

@@ -101,6 +101,13 @@ class Scene:
         centre line and facing along the road."""
         return self.renderer.truth(world.road.frame(world.s_cam, x_cam), world.s_cam, world.vehicles)
 
+    def road_theta_lane(self, world: World, y: float) -> float:
+        """θ_lane at row ``y`` (w×w) of the road's direction where the ego car is: the lanes seen from the ego lane's
+        centre line (x_cam = 0, the middle of the road, where the clip's driver drives), formed as the synthetic
+        caches form θ_lane; what the recorded clip's θ_lane is at this place along the road."""
+        lanes = self.renderer.lanes(world.road.frame(world.s_cam, 0.0))
+        return mdp.theta_lane(lanes, y, self.renderer.w, self.theta_mode)
+
     def line_x(self, world: World, x_cam: float, offset_m: float, y: float) -> float | None:
         """Where the painted line at lateral ``offset_m`` crosses row ``y`` (w×w) seen from the same pose as
         :meth:`truth` (:meth:`~videodrive.envs.synth.render.Renderer.line_x`: inside the frame or beside it)."""

@@ -548,6 +548,11 @@ class Renderer:
         order = np.argsort(uv[:, 1])
         return uv[order, 1], uv[order, 0]
 
+    def lanes(self, rf: RoadFrame) -> list[np.ndarray]:
+        """The painted lines of one instant as its :class:`FrameTruth` holds them (polylines at w×w), without the
+        rest of the ground truth."""
+        return self._lanes(rf)[0]
+
     def line_x(self, rf: RoadFrame, offset_m: float, y: float) -> float | None:
         """The x (w×w) where the line at lateral ``offset_m`` crosses row ``y`` of the w×w frame, inside the frame or
         not (a line beside the frame lies left of 0 or right of w); None where the road at that row is nearer or
