@@ -31,6 +31,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "lane_edges": "raw",  # "raw": each frame's lane extremes as perceived (the paper's); "steady": held so that one frame cannot switch the ego pair
     # the lane centre l′ of the reward's centring term (docs/design.md#lane-centre)
     "lane_centre": "nearest",  # "nearest": the nearest lines left and right of the agent (the paper's); "ego": the middle of l_lane and r_lane
+    # whose view the observation is (docs/design.md#the-agents-view-on-recorded-clips)
+    "view": "recorded",  # "recorded": the recorded camera's (the paper's); "agent": the frame re-projected to a camera moved across the road with the agent
     # actions (paper §4.1)
     "f_max": 5,  # largest speed: frames advanced per step
     # motion (paper §6.1, docs/design.md#motion)
@@ -73,6 +75,9 @@ MOTIONS = ("consistent", "paper")
 REWARDS = tuple(REWARD_FUNCTIONS)
 MODES = ("train", "test")
 SPLITS = ("chunk", "clip")
+#: Whose view the observation, the reward and the ending read: the recorded camera's, or the agent's
+#: (:mod:`videodrive.envs.agent_view`).
+VIEWS = ("recorded", "agent")
 
 
 def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -105,6 +110,7 @@ def rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "lane_edges": one_of(LANE_EDGES),
         "lane_centre": one_of(LANE_CENTRES),
         "train_episode": one_of(TRAIN_EPISODES),
+        "view": one_of(VIEWS),
         "mode": one_of(MODES),
         **{key: non_negative() for key in ("alpha", "beta", "mu", "nu", "delta", "pixels_per_frame")},
         "threshold": unit_interval(),

@@ -17,10 +17,12 @@ import gymnasium as gym
 import numpy as np
 
 from videodrive.envs import collection, driving, layout, mdp
+from videodrive.envs.agent_view import AgentView
 from videodrive.envs.chunks import training_run_stop
 from videodrive.envs.collection import ClipTables
 from videodrive.envs.config import DEFAULT_CONFIG, make_config
 from videodrive.envs.errors import ResetNeeded
+from videodrive.envs.loop.scene import View
 from videodrive.envs.sources import open_source
 
 
@@ -55,6 +57,14 @@ class VideoDriveEnv(gym.Env):
     :attr:`test_clips`. ``reset(options={"chunk": k})`` picks chunk k (an index into
     :attr:`chunks`, every clip's chunks end to end); ``reset(options={"clip": name})``
     plays that clip whole, initialised as the mode says.
+
+    ``view`` says whose view the observation, the reward and the ending read. ``"recorded"`` (the default, the
+    paper's): the recorded camera's, over which the agent's box moves. ``"agent"``: the camera rides with the agent,
+    as SynthLoop-v0's does (``docs/design.md#the-agents-view-on-recorded-clips``): each frame is re-projected
+    (:mod:`videodrive.envs.agent_view`) to the recorded camera moved d = (x − x0)·metres-per-pixel across the road,
+    x being where the motion formula has taken the agent in the recorded frame and x0 its x at the reset, and the
+    agent's box stays at x0 in that view: the maps, boxes, θ_lane, l_lane, r_lane and l′ are the re-projected
+    frame's, the scalars' x and ``info["x"]`` are x0, and ``info`` adds ``x_cam`` (d, m).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -86,6 +96,8 @@ class VideoDriveEnv(gym.Env):
         else:
             caches = [open_source(clips[0].source, c["perception"], w=c["w"], cache_dir=c["cache_dir"])]
         self._clips = [ClipTables.of(cache, self.y_agent, c["lane_edges"]) for cache in caches]  # edges formed once, here
+        #: Each clip seen from a camera that rides with the agent (view="agent"), else None.
+        self._views = [AgentView(t, self.y_agent) for t in self._clips] if c["view"] == "agent" else None
         self._move = mdp.MOTIONS[c["motion"]]
         self._reward = mdp.REWARDS[c["reward"]]
         self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
@@ -108,6 +120,7 @@ class VideoDriveEnv(gym.Env):
         self._stop = 0
         self._chunk: int | None = None
         self._x = self._f = 0.0
+        self._x0 = 0.0
         self._theta = 90.0
         self._m = 0.0
         self._rest = 0
@@ -152,6 +165,8 @@ class VideoDriveEnv(gym.Env):
         self._done = False
         self._episode_span = (start, start + 1)
         self._tally = driving.DrivingTally()
+        if self._views is not None:
+            return self._reset_agent_view()
         self._m = self._intersection(self._x, start, theta)
         info = self._info(self._m, self._m, None, self._lane_centre(start, self._x))
         return self._observation(), info
@@ -161,6 +176,8 @@ class VideoDriveEnv(gym.Env):
             raise ResetNeeded(
                 "step() called after the episode ended (or before the first reset); call env.reset() first"
             )
+        if self._views is not None:
+            return self._step_agent_view(action)
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
         theta_new = float(layout.ANGLES_DEG[a])
         i, last = self._frame, self._stop - 1
@@ -244,6 +261,8 @@ class VideoDriveEnv(gym.Env):
         self._clip, self.cache, self.n_frames = clip, t.cache, t.cache.n_frames
         self._maps, self._boxes, self._lanes = t.cache.maps, t.boxes, t.lanes
         self._theta_lane, self._left, self._right = t.theta_lane, t.left, t.right
+        if self._views is not None:
+            self._clip_view = self._views[clip]
 
     def _intersection(self, x: float, frame: int, theta: float) -> float:
         c = self.config
@@ -273,5 +292,73 @@ class VideoDriveEnv(gym.Env):
             "termination": reason,
         }
 
+
+    # ------------------------------------------------------- the agent's view
+    def _reset_agent_view(self):
+        """The end of :meth:`reset` with ``view="agent"``: the camera at the recorded one's place, the box at x0."""
+        self._x0 = self._x
+        self._agent_view = self._clip_view.frame(self._frame, 0.0)
+        self._m = self._view_intersection(self._agent_view, self._theta)
+        info = self._view_info(self._m, self._m, None, self._view_lane_centre(self._agent_view))
+        return self._view_observation(), info
+
+    def _step_agent_view(self, action):
+        """:meth:`step` with ``view="agent"``: the motion formula moves x in the recorded frame (from the view's
+        θ_lane, as SynthLoop-v0 moves its camera), the camera follows it, and the reward and the ending are the same
+        functions of the re-projected frame with the box at x0."""
+        f_new, a = layout.parse_action(action, self.f_max, self.action_space)
+        theta_new = float(layout.ANGLES_DEG[a])
+        i, last = self._frame, self._stop - 1
+        i_new = min(i + f_new, last)
+        truncated = i + f_new > last
+        c, x0 = self.config, self._x0
+        dx = self._move(x0, i_new - i, theta_new, self._agent_view.theta_lane, c["pixels_per_frame"]) - x0
+        x_new = min(max(self._x + dx, 0.0), self.w - 1.0)
+        view = self._clip_view.frame(i_new, self._clip_view.offset(x_new - x0))
+        m_new = self._view_intersection(view, theta_new)
+        l_prime = self._view_lane_centre(view)
+        lane_r = mdp.lane_reward(theta_new, view.theta_lane, l_prime, x0, self.w, self._weights)
+        self._rest = self._rest + 1 if f_new == 0 else 0
+        reason = mdp.termination_reason(
+            m_new, x0, c["agent_width"], view.left, view.right, self._rest, c["collision_threshold"], c["rest_limit"],
+        )
+        reward = self._reward(self._m, m_new, self._f, f_new, self.f_max, lane_r, i_new - i, last - self._episode_span[0],
+                              self._reference_speed, reason, self._weights)
+        terminated = reason is not None
+        if not terminated and truncated:
+            reason = mdp.END_OF_CHUNK
+        m_old = self._m
+        self._tally.add(i_new - i, m_new >= c["threshold"], driving.box_in_lane(x0, c["agent_width"], view.left, view.right))
+        self._frame, self._x, self._f, self._theta, self._m = i_new, x_new, f_new, theta_new, m_new
+        self._agent_view = view
+        self._episode_span = (self._episode_span[0], i_new + 1)
+        self._done = terminated or truncated
+        info = self._view_info(m_old, m_new, reason, l_prime)
+        if self._done:
+            info[driving.INFO_KEY] = self._tally.metrics(last - self._episode_span[0], self._reference_speed, reason).as_dict()
+        return self._view_observation(), reward, terminated, truncated, info
+
+    def _view_intersection(self, view: View, theta: float) -> float:
+        c = self.config
+        box = mdp.agent_box(self._x0, self.y_agent, c["agent_width"], c["agent_height"])
+        return mdp.max_intersection(box, view.boxes, theta)
+
+    def _view_lane_centre(self, view: View) -> float:
+        """l′ of the agent's view for the box at x0, as ``lane_centre`` forms it."""
+        if self.config["lane_centre"] == "ego":
+            return mdp.ego_lane_centre(view.left, view.right)
+        return mdp.lane_centre(view.xs, self._x0, self.w)
+
+    def _view_observation(self) -> dict[str, np.ndarray]:
+        v = self._agent_view
+        s = layout.Scalars(self._x0, self._f, self._theta, v.left, v.right, v.theta_lane)
+        return {"map": np.array(v.maps), "scalars": layout.encode_scalars(s, self.w, self.f_max)}
+
+    def _view_info(self, m: float, m_new: float, reason: str | None, l_prime: float) -> dict[str, Any]:
+        v = self._agent_view
+        info = self._info(m, m_new, reason, l_prime)
+        info.update(theta_lane=v.theta_lane, l_lane=v.left, r_lane=v.right, x=self._x0,
+                    x_cam=self._clip_view.offset(self._x - self._x0))
+        return info
 
 __all__ = ["VideoDriveEnv", "DEFAULT_CONFIG"]

@@ -20,7 +20,7 @@ import videodrive  # noqa: F401  (registers the envs)
 from videodrive.bench.profiles import PROFILE_KEYS, load_profile
 from videodrive.envs import VIDEO_DRIVE_ID
 from videodrive.envs.chunks import TRAIN_EPISODES
-from videodrive.envs.config import DEFAULT_CONFIG, REWARDS, make_config
+from videodrive.envs.config import DEFAULT_CONFIG, REWARDS, VIEWS, make_config
 from videodrive.envs.lane_steadiness import LANE_EDGES
 from videodrive.envs.mdp import LANE_CENTRES
 from videodrive.envs.config_rules import Rule, check, integer, optional, sequence_of
@@ -182,7 +182,8 @@ def test_a_rule_refuses_bool_unless_it_names_bool_and_never_converts():
 
 
 #: VideoDrive-v0's keys that name one of a few choices, and the choices.
-NAMED_CHOICES = {"reward": REWARDS, "lane_edges": LANE_EDGES, "lane_centre": LANE_CENTRES, "train_episode": TRAIN_EPISODES}
+NAMED_CHOICES = {"reward": REWARDS, "lane_edges": LANE_EDGES, "lane_centre": LANE_CENTRES, "train_episode": TRAIN_EPISODES,
+                 "view": VIEWS}
 
 
 @pytest.mark.parametrize("key", NAMED_CHOICES)

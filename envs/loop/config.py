@@ -34,7 +34,8 @@ HEADING_REFERENCES = ("road", "view")
 
 #: The VideoDrive-v0 keys SynthLoop-v0 takes, with VideoDrive-v0's defaults and meanings (envs/config.py). Not
 #: taken: the perception and cache keys (the ground truth is computed, not perceived), the clip collection's keys
-#: (one world), and VideoDrive-v0's ``lane_edges`` choices (SynthLoop-v0 has its own, :data:`LANE_EDGES`).
+#: (one world), VideoDrive-v0's ``lane_edges`` choices (SynthLoop-v0 has its own, :data:`LANE_EDGES`) and its ``view``
+#: (SynthLoop-v0's camera always rides with the agent).
 SHARED_KEYS = (
     "w", "agent_width", "agent_height", "lane_centre", "f_max", "motion", "pixels_per_frame", "reward", "alpha",
     "beta", "mu", "nu", "delta", "threshold", "collision_threshold", "rest_limit", "mode", "chunk_size",
