@@ -14,7 +14,8 @@ import sys
 from videodrive.envs.errors import VideoDriveError
 
 #: Subcommand modules (videodrive.bench.commands.<name>), in --help order.
-COMMANDS = ("synth", "perceive", "render", "bench", "rescore", "progress", "machine_speed", "cache", "envs")
+COMMANDS = ("synth", "perceive", "render", "bench", "rescore", "progress", "machine_speed", "cache", "envs",
+            "view_check")
 
 
 def build_parser() -> argparse.ArgumentParser:

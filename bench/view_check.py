@@ -155,6 +155,34 @@ def markdown(rows: Sequence[Row]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def report(table: str, verdict: str, frames: int) -> str:
+    """The markdown page ``videodrive view-check`` writes: what was compared, the table, what its columns mean and
+    whether the goal is met."""
+    return f"""# The agent's view against the moved camera
+
+Written by `videodrive view-check` (`bench/view_check.py`). For each synthetic scenario, at {frames} frames spread
+evenly over its clip (world seed 0, w = 224), the ground truth of the clip's own camera is re-projected to the
+camera moved d m across the road (`envs/view.py`: the maps forward-warped by their own depth, the lanes and boxes
+moved by the road's depth at their row), as VideoDrive-v0 with `view="agent"` re-projects a cached frame, and
+compared with the ground truth the renderer computes for a camera truly at that place
+(`Scene.truth(world, x + d)`). Design: docs/design.md, "The agent's view on recorded clips".
+
+{table}
+* IoU free ground: segmentation 0 below the horizon (the road and its verges where no vehicle stands: the drivable
+  space as the maps hold it; they have no class that tells the road from the verge); IoU vehicles: segmentation
+  > 0. Both over the pixels the re-projection knows, pooled over the frames.
+* inverse-depth MAE: mean absolute difference of the uint8 inverse depth (255 = the depth of the bottom row) over
+  the known pixels.
+* unknown: the share of pixels nothing landed on (the strip the moved camera sees beside the recorded view, and
+  the ground behind vehicles that the recorded camera could not see).
+* lane x error: |x| at the agent row between each re-projected painted line and the same line rendered at the
+  moved pose; box x error: between the centres of each vehicle's re-projected and rendered boxes (vehicles that a
+  frame edge cuts left out).
+
+Goal, free ground IoU ≥ {GOAL_IOU} at every offset within half a lane ({LANE_WIDTH_M / 2:g} m): {verdict}.
+"""
+
+
 def goal_met(rows: Sequence[Row]) -> dict[str, bool]:
     """Per scenario: whether the free ground's IoU is at least :data:`GOAL_IOU` at every offset within half a lane."""
     out: dict[str, bool] = {}
@@ -164,4 +192,4 @@ def goal_met(rows: Sequence[Row]) -> dict[str, bool]:
     return out
 
 
-__all__ = ["FRAMES", "GOAL_IOU", "OFFSETS_M", "Row", "goal_met", "markdown", "measure", "reproject"]
+__all__ = ["FRAMES", "GOAL_IOU", "OFFSETS_M", "Row", "goal_met", "markdown", "measure", "report", "reproject"]

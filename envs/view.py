@@ -70,34 +70,44 @@ def code_depth(code: np.ndarray, z_near: float) -> np.ndarray:
         return np.where(code > 0, CODE_MAX * z_near / np.where(code > 0, code, 1.0), np.inf)
 
 
+def code_shifts(camera: Camera, w: int, z_near: float, d: float) -> np.ndarray:
+    """Δx (w×w px, float) of each of the 256 inverse-depth codes for the camera moved ``d`` m: by the depth the code
+    encodes (:func:`code_depth`, :func:`image_shift`); code 0 does not move."""
+    return image_shift(camera, w, code_depth(np.arange(CODE_MAX + 1), z_near), d)
+
+
 def map_shifts(inv_depth: np.ndarray, camera: Camera, w: int, z_near: float, d: float) -> np.ndarray:
     """Δx (w×w px, float) of every pixel of a w×w inverse-depth map for the camera moved ``d`` m: each by the depth
-    its own code encodes (:func:`code_depth`, :func:`image_shift`)."""
-    return image_shift(camera, w, code_depth(inv_depth, z_near), d)
+    its own code encodes (looked up in :func:`code_shifts`)."""
+    return code_shifts(camera, w, z_near, d)[np.asarray(inv_depth, dtype=np.uint8)]
 
 
 def warp_maps(maps: np.ndarray, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Forward-warp (2, h, w) uint8 maps (channel 0 inverse depth, channel 1 segmentation) by per-pixel x shifts.
 
-    Pixel (y, x) lands on (y, round(x + shift)) (rows do not move: a lateral move keeps every row); one landing
+    Pixel (y, x) lands on (y, ⌊x + shift + ½⌋) (rows do not move: a lateral move keeps every row); one landing
     outside the frame is dropped. Where several land on one pixel the one with the larger inverse depth (the
     nearer) wins, and among equally near ones the larger segmentation value. Returns the warped maps and ``known``
     (h, w) bool: where some pixel landed. The others are unknown: :data:`UNKNOWN_INV_DEPTH` in channel 0 and
     :data:`UNKNOWN_SEG` in channel 1. All shifts 0 gives the maps back.
     """
     _, h, w = maps.shape
-    tx = np.rint(np.arange(w, dtype=np.float64)[None, :] + shifts).astype(np.int64)
-    inside = (tx >= 0) & (tx < w)
-    target = (np.arange(h, dtype=np.int64)[:, None] * w + tx)[inside]
+    tx = np.floor(shifts + 0.5).astype(np.int32)  # x + shift rounded half up, for whole x
+    tx += np.arange(w, dtype=np.int32)
+    target = np.arange(0, h * w, w, dtype=np.int32)[:, None] + tx
+    target[(tx < 0) | (tx >= w)] = h * w  # off the frame: one slot past the end, dropped below
     # One int per pixel that orders by inverse depth first, then segmentation; 0 stays "nothing landed".
-    key = ((maps[0].astype(np.int32) << 8) | maps[1].astype(np.int32)) + 1
-    best = np.zeros(h * w, np.int32)
-    np.maximum.at(best, target, key[inside])
+    key = maps[0].astype(np.int32) << 8
+    key |= maps[1]
+    key += 1
+    best = np.zeros(h * w + 1, np.int32)
+    np.maximum.at(best, target.ravel(), key.ravel())
+    best = best[:-1]
     known = best > 0
-    value = best - 1
+    best -= 1
     out = np.empty((2, h * w), np.uint8)
-    out[0] = np.where(known, value >> 8, UNKNOWN_INV_DEPTH)
-    out[1] = np.where(known, value & 0xFF, UNKNOWN_SEG)
+    out[0] = np.where(known, best >> 8, UNKNOWN_INV_DEPTH)
+    out[1] = np.where(known, best & 0xFF, UNKNOWN_SEG)
     return out.reshape(2, h, w), known.reshape(h, w)
 
 
@@ -128,6 +138,7 @@ def shift_boxes(boxes: np.ndarray, camera: Camera, w: int, d: float) -> np.ndarr
 
 
 __all__ = [
-    "CODE_MAX", "UNKNOWN_INV_DEPTH", "UNKNOWN_SEG", "bottom_row_depth", "code_depth", "image_shift", "map_shifts",
+    "CODE_MAX", "UNKNOWN_INV_DEPTH", "UNKNOWN_SEG", "bottom_row_depth", "code_depth", "code_shifts", "image_shift",
+    "map_shifts",
     "row_depth", "shift_boxes", "shift_lanes", "shift_xs", "warp_maps",
 ]

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from videodrive.bench import view_check
+from videodrive.bench import cli, view_check
 from videodrive.envs import mdp, view
 from videodrive.envs.camera import normalised_inverse_depth
 from videodrive.envs.loop import pose
@@ -106,3 +106,12 @@ def test_on_the_synthetic_world_the_free_grounds_iou_within_half_a_lane_meets_th
         assert r.iou_ground >= view_check.GOAL_IOU, r
         assert 0.0 < r.unknown < 0.1 and r.lane_x_error < 0.5
     assert view_check.goal_met(rows) == {"straight-day": True}
+
+
+def test_the_view_check_command_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "view_check.md"
+    assert cli.main(["view-check", "--scenarios", "straight-day", "--frames", "2", "-o", str(out)]) == 0
+    page = out.read_text()
+    assert "| straight-day | +1.75 | 2 |" in page and "straight-day: met" in page
+    assert "| straight-day | +1.75 | 2 |" in capsys.readouterr().out
+    assert cli.main(["view-check", "--frames", "0", "-o", str(out)]) == 2  # refused, named
