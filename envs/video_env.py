@@ -64,7 +64,9 @@ class VideoDriveEnv(gym.Env):
     (:mod:`videodrive.envs.agent_view`) to the recorded camera moved d = (x − x0)·metres-per-pixel across the road,
     x being where the motion formula has taken the agent in the recorded frame and x0 its x at the reset, and the
     agent's box stays at x0 in that view: the maps, boxes, θ_lane, l_lane, r_lane and l′ are the re-projected
-    frame's, the scalars' x and ``info["x"]`` are x0, and ``info`` adds ``x_cam`` (d, m).
+    frame's, the scalars' x and ``info["x"]`` are x0, and ``info`` adds ``x_cam`` (d, m) and ``theta_reference``: the
+    θ_lane the heading is measured against by the motion formula and the lane reward, the recorded frame's (the
+    road's direction where the car is, as SynthLoop-v0's ``heading_reference="road"``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -120,7 +122,8 @@ class VideoDriveEnv(gym.Env):
         self._stop = 0
         self._chunk: int | None = None
         self._x = self._f = 0.0
-        self._x0 = 0.0
+        self._x0 = 0.0  # view="agent": the agent's x at the reset, where its box stays in the view
+        self._agent_view: View | None = None  # view="agent": the frame as the camera moved with the agent sees it
         self._theta = 90.0
         self._m = 0.0
         self._rest = 0
@@ -292,7 +295,6 @@ class VideoDriveEnv(gym.Env):
             "termination": reason,
         }
 
-
     # ------------------------------------------------------- the agent's view
     def _reset_agent_view(self):
         """The end of :meth:`reset` with ``view="agent"``: the camera at the recorded one's place, the box at x0."""
@@ -303,21 +305,25 @@ class VideoDriveEnv(gym.Env):
         return self._view_observation(), info
 
     def _step_agent_view(self, action):
-        """:meth:`step` with ``view="agent"``: the motion formula moves x in the recorded frame (from the view's
-        θ_lane, as SynthLoop-v0 moves its camera), the camera follows it, and the reward and the ending are the same
-        functions of the re-projected frame with the box at x0."""
+        """:meth:`step` with ``view="agent"``: the motion formula moves x in the recorded frame, the camera follows
+        it, and the reward and the ending are the same functions of the re-projected frame with the box at x0.
+
+        The heading θ′ is measured against the recorded frame's θ_lane, the road's direction where the car is (as
+        SynthLoop-v0's ``heading_reference="road"`` measures it), by the motion formula and the lane reward: the
+        re-projected lanes lean as the camera leaves the recorded place, and measured against them a held heading
+        would settle where they lean as much, a feedback no car has."""
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
         theta_new = float(layout.ANGLES_DEG[a])
         i, last = self._frame, self._stop - 1
         i_new = min(i + f_new, last)
         truncated = i + f_new > last
         c, x0 = self.config, self._x0
-        dx = self._move(x0, i_new - i, theta_new, self._agent_view.theta_lane, c["pixels_per_frame"]) - x0
-        x_new = min(max(self._x + dx, 0.0), self.w - 1.0)
+        x_new = self._move(self._x, i_new - i, theta_new, self._theta_lane[i], c["pixels_per_frame"])
+        x_new = min(max(x_new, 0.0), self.w - 1.0)  # x moves in the recorded frame as in the open loop
         view = self._clip_view.frame(i_new, self._clip_view.offset(x_new - x0))
         m_new = self._view_intersection(view, theta_new)
         l_prime = self._view_lane_centre(view)
-        lane_r = mdp.lane_reward(theta_new, view.theta_lane, l_prime, x0, self.w, self._weights)
+        lane_r = mdp.lane_reward(theta_new, self._theta_lane[i_new], l_prime, x0, self.w, self._weights)
         self._rest = self._rest + 1 if f_new == 0 else 0
         reason = mdp.termination_reason(
             m_new, x0, c["agent_width"], view.left, view.right, self._rest, c["collision_threshold"], c["rest_limit"],
@@ -358,7 +364,8 @@ class VideoDriveEnv(gym.Env):
         v = self._agent_view
         info = self._info(m, m_new, reason, l_prime)
         info.update(theta_lane=v.theta_lane, l_lane=v.left, r_lane=v.right, x=self._x0,
-                    x_cam=self._clip_view.offset(self._x - self._x0))
+                    x_cam=self._clip_view.offset(self._x - self._x0), theta_reference=self._theta_lane[self._frame])
         return info
+
 
 __all__ = ["VideoDriveEnv", "DEFAULT_CONFIG"]

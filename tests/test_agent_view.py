@@ -61,7 +61,8 @@ def test_the_agent_view_starts_as_the_recorded_one(session_cache):
     recorded = play(make(session_cache, mode="test"), [])[0]
     agent = play(make(session_cache, mode="test", view="agent"), [])[0]
     assert np.array_equal(recorded[0]["map"], agent[0]["map"]) and np.array_equal(recorded[0]["scalars"], agent[0]["scalars"])
-    assert agent[2]["x_cam"] == 0.0 and {k: v for k, v in agent[2].items() if k != "x_cam"} == recorded[2]
+    assert agent[2]["x_cam"] == 0.0 and agent[2]["theta_reference"] == recorded[2]["theta_lane"]
+    assert {k: v for k, v in agent[2].items() if k not in ("x_cam", "theta_reference")} == recorded[2]
 
 
 def test_drifting_left_moves_the_lanes_right_and_the_agent_keeps_its_place(session_cache):
@@ -109,3 +110,19 @@ def test_the_agent_view_passes_the_env_checker_and_plays_a_clip_that_is_not_synt
     cam = clip_camera(env.unwrapped.cache.meta, 224)  # no ground-plane config: the backend's default camera
     assert (cam.camera.width, cam.camera.height, cam.camera.horizon, cam.camera.mount_height_m) == (224, 224, 0.5, 1.4)
     assert clip_camera(make(session_cache).unwrapped.cache.meta, 224).camera == CAMERA  # a synthetic clip's own
+
+
+def test_the_heading_is_measured_against_the_road_so_the_agent_drives_where_it_would_in_the_recording(session_cache):
+    """The motion formula and the lane reward read θ′ against the recorded frame's θ_lane (the road's direction),
+    not the view's leaning lanes: the same actions take the agent to the same place x in the recorded frame in
+    either view, while the observation shows the moved view's θ_lane."""
+    actions = [[3, LEFT]] * 6 + [[2, layout.angle_index(70.0)]] * 6
+    agent = make(session_cache, mode="test", view="agent")
+    u = agent.unwrapped
+    moved = play(agent, actions)
+    recorded = play(make(session_cache, mode="test"), actions)
+    assert len(moved) == len(recorded)
+    for (_, _, a), (_, _, r) in zip(moved, recorded):
+        assert a["frame"] == r["frame"] and a["theta_reference"] == r["theta_lane"]
+        assert a["x"] + a["x_cam"] / u._clip_view.metres_per_pixel == pytest.approx(r["x"])
+    assert any(abs(a["theta_lane"] - r["theta_lane"]) > 0.5 for (_, _, a), (_, _, r) in zip(moved, recorded))
