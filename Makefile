@@ -39,14 +39,16 @@ bench: install
 	@echo "make bench: the reports of this run are in $(BENCH_REPORTS); compare it with the committed run:" \
 		"$(BIN)/videodrive report --compare $(RESULTS) $(BENCH_RESULTS)"
 
-## report: regenerate reports/, reports/paper-fast/, reports/driving/ and reports/generalise/ from the committed result
-## stores, with the README's blocks of the first three and results/generalise/README.md's block of the last, and
-## reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without running anything
+## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/ and reports/closed-loop/ from
+## the committed result stores, with the README's blocks of the first three and the blocks of results/generalise/ and
+## results/closed-loop/README.md, and reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without running
+## anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
 	$(BIN)/videodrive report --results results/generalise --reports reports/generalise --readme results/generalise/README.md
 	$(BIN)/videodrive report --results results/paper-fast --reports reports/paper-fast --readme README.md --paper reports/paper.md
 	$(BIN)/videodrive report --results results/driving --reports reports/driving --readme README.md
+	$(BIN)/videodrive report --results results/closed-loop --reports reports/closed-loop --readme results/closed-loop/README.md
 
 ## paper-fast: the paper's 1500 episodes on the fast preset (22.5 h of CPU here): resumes results/paper-fast, so run it
 ## in slices (stop it at any point; commit the finished runs, and its reports/paper-fast/ once the grid is complete)

@@ -232,23 +232,37 @@ def claims(grid: Grid) -> list[Verdict]:
     return out
 
 
+#: The mean closed-loop route completion at which the closed-loop claim counts a learner as driving.
+DRIVES = 0.9
+
+
 def closed_loop_claim(grid: Grid) -> Verdict:
     """"A policy learned on recorded video drives when the world answers": each paper learner trained on a
     synthetic scenario's recorded clip, its test route completion (and driving score) in the closed loop of that
     world against on the clip (closed_loop.md), by :func:`route_verdict`'s rule."""
-    rule = ("reproduced when no learner's closed-loop value is significantly below its recorded-clip value in any "
-            "scenario, not reproduced when it is in at least half the (scenario, learner) comparisons that could be "
-            "decided (sides without variance are decided by their values), else (or with none decided) inconclusive")
+    rule = (f"reproduced when no learner's closed-loop value is significantly below its recorded-clip value in any "
+            f"scenario and every learner's mean closed-loop route completion is at least {DRIVES} (it drives), not "
+            "reproduced when the value is significantly below in at least half the (scenario, learner) comparisons "
+            "that could be decided (sides without variance are decided by their values) or the mean closed-loop "
+            f"route completion is under {DRIVES} in at least half of them, else (or with none decided) inconclusive")
     far = closed_loop_tables.gap_comparisons(grid, "route_completion")
     well = closed_loop_tables.gap_comparisons(grid, "driving_score")
+    short = sum(c.a_mean < DRIVES for _, c in far)
+
+    def verdict(comparisons: Sequence[tuple[str, stats.Comparison]]) -> str:
+        gap = route_verdict(comparisons)
+        if not far or gap == "not reproduced" or short * 2 >= len(far):
+            return "not reproduced" if far else gap
+        return "inconclusive" if short or gap == "inconclusive" else "reproduced"
+
     return Verdict(
-        "A policy learned on recorded video drives when the world answers", route_verdict(far),
+        "A policy learned on recorded video drives when the world answers", verdict(far),
         f"Welch's t-test (one-sided, α = {ALPHA}) over seeds, per synthetic scenario and paper learner, of the route "
         "completion of the test episode played in the closed loop of the scenario's world (SynthLoop-v0) against "
         "the same policies' test episode on the recorded clip they were trained on, for closed < recorded: " + rule +
         ". Not a claim of the paper: it asks what the open loop of a video env hides",
         [_describe(l, c) for l, c in far] or ["- no learner tested both on a recorded clip and in its closed loop"],
-        driving_verdict=route_verdict(well) if well else "inconclusive",
+        driving_verdict=verdict(well) if well else "inconclusive",
         driving_test="the same test and rule with the driving score in place of the route completion",
         driving_lines=[_describe(l, c) for l, c in well] or [f"- no driving score to compare: {dt.NO_TEST_METRICS}"],
         basis="the closed-loop route completion")

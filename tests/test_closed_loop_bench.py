@@ -144,6 +144,14 @@ def test_the_claim_holds_when_the_closed_loop_drives_as_far_and_fails_when_it_fa
     assert "curved-day: PG-MA closed loop vs recorded clip" in short.lines[0]
 
 
+def test_no_drop_is_not_enough_when_the_policies_do_not_drive():
+    """As far in the closed loop as on the clip, but not far on either: the claim that the policy drives fails."""
+    rng = np.random.default_rng(1)
+    low = list(0.4 + rng.uniform(0, 0.05, 5))
+    v = _verdict(_grid(low, [x + 0.01 for x in low]))
+    assert v.verdict == "not reproduced" and v.driving_verdict == "not reproduced", v.lines
+
+
 def test_a_store_without_closed_loop_tests_has_no_such_claim_or_table():
     grid = _grid([0.9] * 3, [0.9] * 3)
     assert closed_loop_tables.applies(grid)

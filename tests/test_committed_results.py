@@ -14,6 +14,7 @@ import pytest
 from videodrive.agents import paper_learners
 from videodrive.bench import stats
 from videodrive.bench.claims import write_claims
+from videodrive.bench.closed_loop_tables import closed_loop_table
 from videodrive.bench.profiles import load_profile
 from videodrive.bench.readme import markers, results_block
 from videodrive.bench.store import NO_PRESET, ResultStore
@@ -30,7 +31,8 @@ STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast"
 #: Every committed store's block: the README that quotes it, and the store's reports folder as that README sees it.
 BLOCKS = {"default": ("README.md", "reports"), "paper-fast": ("README.md", "reports/paper-fast"),
           "driving": ("README.md", "reports/driving"),
-          "generalise": ("results/generalise/README.md", "../../reports/generalise")}
+          "generalise": ("results/generalise/README.md", "../../reports/generalise"),
+          "closed-loop": ("results/closed-loop/README.md", "../../reports/closed-loop")}
 
 
 @functools.cache
@@ -97,6 +99,24 @@ def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_th
         assert {r.config["env_config"][key] for r in video_runs} == {value}, key
     block = results_block(grid, "reports/driving")
     assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
+
+
+def test_the_closed_loop_store_is_complete_and_its_reports_are_what_it_gives(tmp_path):
+    """results/closed-loop: every run of the closed-loop profile finished, every run on a recorded synthetic clip
+    tested in its world's closed loop too, and closed_loop.md and the claims are what the store gives."""
+    grid = committed_grid("closed-loop")
+    profile = load_profile("closed-loop")
+    assert sorted(grid.envs) == sorted(profile.envs) and sorted(grid.agents) == sorted(profile.agents)
+    assert len(grid.runs) == len(profile.envs) * len(profile.agents) * profile.seeds
+    assert all(r.status == "finished" and r.sealed for r in grid.runs)
+    for r in grid.runs:
+        clip = r.key.env.startswith("synthetic:")
+        assert (r.closed_loop_test is not None) == clip, r.key
+        if clip:
+            assert r.closed_loop_test["env_spec"] == r.key.env.replace("synthetic:", "loop:")
+    reports = REPO / "reports" / "closed-loop"
+    for path in closed_loop_table(grid, tmp_path) + [write_claims(grid, tmp_path)]:
+        assert path.read_bytes() == (reports / path.name).read_bytes(), f"{path.name}: run `make report`"
 
 
 def test_the_committed_reports_are_what_the_store_gives(store, tmp_path):

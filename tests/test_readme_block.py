@@ -80,11 +80,15 @@ def test_a_missing_readme_is_one_clear_error(tmp_path, capsys):
 
 
 def test_the_repository_readme_has_its_blocks_and_make_report_writes_them():
-    text = (REPO / "README.md").read_text()
-    for profile in ("default", "generalise", "paper-fast"):
-        begin, end = markers(profile)
-        assert text.count(begin) == 1 and text.count(end) == 1
-    assert "--readme README.md" in (REPO / "Makefile").read_text()
+    makefile = (REPO / "Makefile").read_text()
+    for readme, profiles in (("README.md", ("default", "paper-fast", "driving")),
+                             ("results/generalise/README.md", ("generalise",)),
+                             ("results/closed-loop/README.md", ("closed-loop",))):
+        text = (REPO / readme).read_text()
+        for profile in profiles:
+            begin, end = markers(profile)
+            assert text.count(begin) == 1 and text.count(end) == 1, (readme, profile)
+        assert f"--readme {readme}" in makefile, readme
 
 
 def test_a_store_with_held_out_clips_quotes_table3(tmp_path):
