@@ -107,6 +107,12 @@ def rows(grid: Grid) -> list[tuple[str, str, dict[str, Cell]]]:
     return out
 
 
+def cell_mean(cell: Cell, name: str) -> float | None:
+    """The mean over seeds of a cell's metric ``name`` (None where no seed has it)."""
+    m = cell[name]
+    return None if m is None else m.mean
+
+
 def cell_lines(cell: Cell) -> list[str]:
     """A cell's text lines (``R …``, ``RC …``, ``DS …``); ``[—]`` when it has none of them."""
     if all(m is None for m in cell.values()):
@@ -154,5 +160,5 @@ def gap_comparisons(grid: Grid, key: str) -> list[tuple[str, stats.Comparison]]:
     return out
 
 
-__all__ = ["CLIP_TO_LOOP", "COLUMNS", "LOOP", "OPEN", "Scenario", "applies", "cell_lines", "closed_loop_table",
+__all__ = ["CLIP_TO_LOOP", "COLUMNS", "LOOP", "OPEN", "Scenario", "applies", "cell_lines", "cell_mean", "closed_loop_table",
            "gap_comparisons", "intro", "rows", "scenarios"]

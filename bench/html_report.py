@@ -163,8 +163,7 @@ def closed_loop_views(grid: Grid) -> list[TableView]:
         return []
     rows = []
     for scenario, agent, cells in cl.rows(grid):
-        ds = [cells[col]["DS"] for col, _ in cl.COLUMNS]
-        row = [Cell(cl.cell_lines(cells[col]), None if m is None else m.mean) for (col, _), m in zip(cl.COLUMNS, ds)]
+        row = [Cell(cl.cell_lines(cells[col]), cl.cell_mean(cells[col], "DS")) for col, _ in cl.COLUMNS]
         mark_best(row)
         rows.append([Cell([scenario]), Cell([display_name(agent)])] + row)
     return [TableView("closed_loop", cl.TITLE, cl.intro(grid).replace("`", "") + " ★: the row's highest mean driving "

@@ -22,6 +22,7 @@ Table 1.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from videodrive.agents import display_name
@@ -93,6 +94,11 @@ def table3_lines(grid: Grid, reports: str) -> list[str]:
     return lines
 
 
+def mean_pair(metrics: Sequence[driving_tables.Metric | None]) -> str:
+    """The metrics' means joined by `` / `` to two decimals (``0.40 / 0.31``), — for one without a value."""
+    return " / ".join(MISSING if m is None or m.mean is None else f"{m.mean:.2f}" for m in metrics)
+
+
 def driving_lines(grid: Grid, reports: str) -> list[str]:
     """The test episodes' route completion / driving score, mean over seeds (``0.40 / 0.31``; — where the store
     cannot give one), or one line saying that no test episode of the store has them. A store with held-out clips
@@ -101,8 +107,7 @@ def driving_lines(grid: Grid, reports: str) -> list[str]:
     test_link = link(reports, "driving_test.md")
     if all(c is None or c.empty for c in cells.values()):
         return [f"Test route completion and driving score ({test_link}): {MISSING}, {driving_tables.NO_TEST_METRICS}."]
-    pair = lambda c: " / ".join(MISSING if m.mean is None else f"{m.mean:.2f}"  # noqa: E731
-                                for m in (c.route_completion, c.driving_score))
+    pair = lambda c: mean_pair((c.route_completion, c.driving_score))  # noqa: E731
     held_out = table3_rows(grid) if generalisation_envs(grid) else {}
     lines = [f"**Test drive**, route completion / driving score in [0, 1], mean over seeds ({test_link} adds the "
              f"spread, speed and infractions; {link(reports, 'driving_train.md')} the training episodes'):", "",
@@ -118,8 +123,7 @@ def closed_loop_lines(grid: Grid, reports: str) -> list[str]:
     """The open-loop gap (:mod:`~videodrive.bench.closed_loop_tables`) compact: per scenario and agent, the test route
     completion / driving score, mean over seeds, on the recorded clip, of the same policies in its closed loop, and
     of policies trained in the closed loop."""
-    pair = lambda cell: " / ".join(MISSING if (m := cell[name]) is None or m.mean is None else f"{m.mean:.2f}"  # noqa: E731
-                                   for name in ("RC", "DS"))
+    pair = lambda cell: mean_pair((cell["RC"], cell["DS"]))  # noqa: E731
     lines = [f"**The open-loop gap**, test route completion / driving score in [0, 1], mean over seeds "
              f"({link(reports, 'closed_loop.md')} adds the test reward, the spread and the IQM intervals):", "",
              "| scenario | agent | " + " | ".join(col for col, _ in closed_loop_tables.COLUMNS) + " |",
