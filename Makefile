@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report paper-fast driving closed-loop generalise lint docs test test-slow benchmarks clean
+.PHONY: install bench report paper-fast driving closed-loop closed-loop-agent-view generalise lint docs test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,9 +39,9 @@ bench: install
 	@echo "make bench: the reports of this run are in $(BENCH_REPORTS); compare it with the committed run:" \
 		"$(BIN)/videodrive report --compare $(RESULTS) $(BENCH_RESULTS)"
 
-## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/ and reports/closed-loop/ from
-## the committed result stores, with the README's blocks of the first three and the blocks of results/generalise/ and
-## results/closed-loop/README.md, and reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without running
+## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/, reports/closed-loop/ and
+## reports/closed-loop-agent-view/ from the committed result stores, with the README's blocks of the first three and the
+## blocks of results/generalise/, results/closed-loop/ and results/closed-loop-agent-view/README.md, and reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without running
 ## anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
@@ -49,6 +49,7 @@ report: install
 	$(BIN)/videodrive report --results results/paper-fast --reports reports/paper-fast --readme README.md --paper reports/paper.md
 	$(BIN)/videodrive report --results results/driving --reports reports/driving --readme README.md
 	$(BIN)/videodrive report --results results/closed-loop --reports reports/closed-loop --readme results/closed-loop/README.md
+	$(BIN)/videodrive report --results results/closed-loop-agent-view --reports reports/closed-loop-agent-view --readme results/closed-loop-agent-view/README.md
 
 ## paper-fast: the paper's 1500 episodes on the fast preset (22.5 h of CPU here): resumes results/paper-fast, so run it
 ## in slices (stop it at any point; commit the finished runs, and its reports/paper-fast/ once the grid is complete)
@@ -65,6 +66,12 @@ driving: install
 ## its reports go to reports/closed-loop/
 closed-loop: install
 	$(BIN)/videodrive bench --profile closed-loop --workers $(WORKERS) --resume --results results/closed-loop --reports reports/closed-loop
+
+## closed-loop-agent-view: the clip-trained half of closed-loop again with the view re-projected to where the agent
+## drives (VideoDrive-v0's view = "agent"), each policy tested on the clip and in the closed loop (about an hour on
+## 2 workers): resumes results/closed-loop-agent-view; its reports go to reports/closed-loop-agent-view/
+closed-loop-agent-view: install
+	$(BIN)/videodrive bench --profile closed-loop-agent-view --workers $(WORKERS) --resume --results results/closed-loop-agent-view --reports reports/closed-loop-agent-view
 
 ## generalise: leave-one-clip-out over the seven shared clips, every agent, 3 seeds (hours; Table 3): resumes
 ## results/generalise, so run it in slices; its reports go to reports/generalise/ (not part of `make bench`)

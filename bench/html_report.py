@@ -267,6 +267,9 @@ class Side:
 class ClipView:
     env: str
     sides: list[Side] = field(default_factory=list)
+    #: The best learner's test episode in both views: as the store's env drew it (its side above) and from the other
+    #: view (a camera riding with the agent for a recorded-view store, the recorded camera for an agent-view one).
+    views: list[Side] = field(default_factory=list)
     note: str = ""
     driving: list[str] = field(default_factory=list)  # each shown agent's test driving numbers over seeds
 
@@ -289,9 +292,19 @@ def best_learner(grid: Grid, env: str) -> str | None:
     return max(scored, key=lambda s: (s[0], -grid.agents.index(s[1])))[1] if scored else None
 
 
+#: What each of VideoDrive-v0's views shows, for a caption.
+VIEW_TITLES = {"recorded": "as the recorded camera saw it", "agent": "from a camera riding with the agent"}
+
+
+def run_view(run: RunData) -> str:
+    """The view the run's env was played in (VideoDrive-v0's ``view`` key; a store made before the key: recorded)."""
+    return str((run.config.get("env_config") or {}).get("view", "recorded"))
+
+
 def replay_side(run: RunData, title: str, out: Path, cache_dir: str | os.PathLike[str] | None,
-                data: Path | None) -> Side:
-    """Replay ``run``'s test episode into ``media/`` (see :func:`videodrive.bench.replay.replay_test_episode`)."""
+                data: Path | None, view: str | None = None) -> Side:
+    """Replay ``run``'s test episode into ``media/`` (see :func:`videodrive.bench.replay.replay_test_episode`),
+    drawn in its env's own view or in ``view``."""
     side = Side(f"{title}, seed {run.key.seed}: test reward {float(run.test['reward']):.2f}")
     spec = run.config.get("env_spec", run.key.env)
     if "step_actions" not in run.test:
@@ -304,9 +317,10 @@ def replay_side(run: RunData, title: str, out: Path, cache_dir: str | os.PathLik
         side.note, side.ok = (f"{what} not on this machine: put {'it' if len(missing) == 1 else 'them'} in the data "
                               "folder's videos/ ($VIDEODRIVE_DATA) and run `videodrive report` again."), False
         return side
-    stem = out / MEDIA / f"replay-{slug(run.key.env)}-{run.key.agent}-seed-{run.key.seed}"
+    stem = out / MEDIA / f"replay-{slug(run.key.env)}-{run.key.agent}-seed-{run.key.seed}{f'-{view}-view' if view else ''}"
     try:
-        rep = replay.replay_test_episode(source, run.config.get("env_config", {}), run.test, stem, cache_dir, data=data)
+        rep = replay.replay_test_episode(source, run.config.get("env_config", {}), run.test, stem, cache_dir, data=data,
+                                         view=view)
     except (VideoDriveError, OSError, ValueError) as exc:
         side.note, side.ok = f"The replay failed: {type(exc).__name__}: {_first_line(exc)}", False
         return side
@@ -340,9 +354,24 @@ def clip_views(grid: Grid, out: Path, cache_dir: str | os.PathLike[str] | None =
             side = replay_side(run, f"{display_name(agent)} ({what})", out, cache_dir, data)
             side.outcome = f"Test episode: {dt.episode_outcome(run.test, run.test_driving)}."
             view.sides.append(side)
+            if agent == learner:
+                view.views = both_views(run, side, out, cache_dir, data)
             view.driving.append(f"{display_name(agent)} ({what}): {dt.cell_summary(dt.driving_cell(grid, env, agent))}")
         views.append(view)
     return views
+
+
+def both_views(run: RunData, side: Side, out: Path, cache_dir: str | os.PathLike[str] | None,
+               data: Path | None) -> list[Side]:
+    """``run``'s test episode in both of VideoDrive-v0's views: ``side`` (its replay in the run's own view) and the
+    same episode drawn in the other view, each titled by its view."""
+    own = run_view(run)
+    other = next(v for v in VIEW_TITLES if v != own)
+    name = f"{display_name(run.key.agent)}, seed {run.key.seed}"
+    first = Side(f"{name}, {VIEW_TITLES[own]}", side.video, side.mime, side.caption, note=side.note, ok=side.ok)
+    second = replay_side(run, f"{name}, {VIEW_TITLES[other]}", out, cache_dir, data, view=other)
+    second.title = f"{name}, {VIEW_TITLES[other]}"
+    return [first, second]
 
 
 def _first_line(exc: BaseException) -> str:

@@ -188,11 +188,13 @@ def step_stored_actions(env: gym.Env, test: dict[str, Any], seed: int | None = N
 
 def replay_test_episode(env_spec: str, env_config: dict[str, Any], test: dict[str, Any], stem: str | os.PathLike[str],
                         cache_dir: str | os.PathLike[str] | None = None, max_seconds: float = 20.0, scale: int = 2,
-                        data: Path | None = None, seed: int | None = None) -> Replay:
+                        data: Path | None = None, seed: int | None = None, view: str | None = None) -> Replay:
     """Replay the stored test episode ``test`` of a run on ``env_spec`` (located by :func:`clip_source`) into a
     browser video ``<stem>.mp4`` (or ``.webm``) at ``scale``·w pixels, showing at most ``max_seconds`` of it at
     the env's render rate; every step is replayed and checked (:func:`step_stored_actions`, from the reset seed
-    ``seed``: None for a video, see :func:`replay_seed`), only the first ones are drawn."""
+    ``seed``: None for a video, see :func:`replay_seed`), only the first ones are drawn. ``view`` draws a video
+    env's states in that view (``"recorded"`` or ``"agent"``: ``VideoDriveEnv.render_view``) instead of its own;
+    the episode played is the stored one either way."""
     actions = stored_actions(test)
     env = replay_env(env_spec, env_config, cache_dir, data, render_mode="rgb_array")
     try:
@@ -202,7 +204,7 @@ def replay_test_episode(env_spec: str, env_config: dict[str, Any], test: dict[st
         with WebVideoWriter(stem, fps, (side, side)) as out:
             def draw(n: int) -> None:
                 if n <= shown:
-                    out.write(env.render())
+                    out.write(env.render() if view is None else env.unwrapped.render_view(view))
 
             stepped = step_stored_actions(env, test, seed, draw)
         return Replay(out.path, out.mime, len(actions), shown, fps, float(np.sum(stepped.rewards)),

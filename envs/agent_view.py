@@ -99,5 +99,16 @@ class AgentView:
         left, right = view.shift_xs([t.left[i], t.right[i]], cam, w, y, d).tolist()
         return View(warped, boxes, xs, float(theta), float(left), float(right))
 
+    def lanes(self, i: int, d: float) -> list[np.ndarray]:
+        """Frame ``i``'s lane polylines seen from the camera moved ``d`` m (for drawing the view)."""
+        return view.shift_lanes(self.tables.cache.lanes(i), self.clip.camera, self.w, d)
+
+    def image(self, i: int, d: float, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The recorded colour ``frame`` i (w×w×3) seen from the camera moved ``d`` m, each pixel moved by the depth
+        of its map (:func:`~videodrive.envs.view.warp_image`), and where something landed (what the recorded camera
+        never saw is black): for showing the view, not for the observation."""
+        inv_depth = np.asarray(self.tables.cache.maps[i][0])
+        return view.warp_image(frame, inv_depth, view.map_shifts(inv_depth, self.clip.camera, self.w, self.clip.z_near, d))
+
 
 __all__ = ["AgentView", "ClipCamera", "clip_camera"]

@@ -1,4 +1,5 @@
-"""Drawing the env's state on its video frame (the paper's Figure 1 look)."""
+"""Drawing the env's state on its video frame (the paper's Figure 1 look): as the recorded camera saw it
+(:meth:`StateRenderer.draw`) or as a camera riding with the agent sees it (:meth:`StateRenderer.draw_agent_view`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import cv2
 import numpy as np
 
 from videodrive.envs import mdp
+from videodrive.envs.agent_view import AgentView
 from videodrive.envs.cache import PerceptionCache
 from videodrive.envs.video_io import FrameReader
 
@@ -17,6 +19,8 @@ LANE_COLOUR = (0, 255, 0)
 BOX_COLOUR = (255, 64, 64)
 AGENT_COLOUR = (0, 0, 0)
 ARROW_COLOUR = (255, 220, 0)
+#: What the agent's view shows where the recorded camera saw nothing (:meth:`StateRenderer.draw_agent_view`).
+UNSEEN_COLOUR = (96, 0, 96)
 
 
 def draw_lanes(img: np.ndarray, lanes: Sequence[np.ndarray], scale: float, colour=LANE_COLOUR) -> None:
@@ -63,15 +67,33 @@ class StateRenderer:
         self.frames = FrameReader(cache.video_path, cache.w, cache.crop)
 
     def draw(self, frame: int, x: float, y: float, f: int, theta: float, theta_lane: float) -> np.ndarray:
+        """The recorded frame with its lanes and boxes, the agent's box at x, and the state as text."""
+        boxes, _, _ = self.cache.boxes(frame)
+        return self._compose(self.frames.read(frame), self.cache.lanes(frame), boxes, x, y, f, theta,
+                             [f"frame {frame}  speed f={f}  angle {theta:.0f} deg", f"lane angle {theta_lane:.1f} deg  x={x:.1f}"])
+
+    def draw_agent_view(self, agent_view: AgentView, frame: int, x: float, x0: float, y: float, f: int,
+                        theta: float) -> np.ndarray:
+        """The same state seen from the camera moved with the agent (:class:`~videodrive.envs.agent_view.AgentView`):
+        the recorded frame, its lanes and boxes re-projected to the camera d = (x − x0)·m/px to the right, what the
+        recorded camera never saw in :data:`UNSEEN_COLOUR`, and the agent's box at x0, where that camera keeps it."""
+        d = agent_view.offset(x - x0)
+        image, known = agent_view.image(frame, d, self.frames.read(frame))
+        image[~known] = UNSEEN_COLOUR
+        seen = agent_view.frame(frame, d)
+        return self._compose(image, agent_view.lanes(frame, d), np.asarray(seen.boxes), x0, y, f, theta,
+                             [f"frame {frame}  speed f={f}  angle {theta:.0f} deg", f"agent's view: camera {d:+.2f} m"])
+
+    def _compose(self, image: np.ndarray, lanes: Sequence[np.ndarray], boxes: np.ndarray, x: float, y: float, f: int,
+                 theta: float, text: Sequence[str]) -> np.ndarray:
         s = self.scale
         w = self.cache.w
-        img = cv2.resize(self.frames.read(frame), (w * s, w * s), interpolation=cv2.INTER_LINEAR)
-        draw_lanes(img, self.cache.lanes(frame), s)
-        boxes, _, _ = self.cache.boxes(frame)
+        img = cv2.resize(image, (w * s, w * s), interpolation=cv2.INTER_LINEAR)
+        draw_lanes(img, lanes, s)
         draw_boxes(img, boxes, s)
         c = self.config
         draw_agent(img, x, y, c["agent_width"], c["agent_height"], theta, s)
-        draw_text(img, [f"frame {frame}  speed f={f}  angle {theta:.0f} deg", f"lane angle {theta_lane:.1f} deg  x={x:.1f}"], s)
+        draw_text(img, text, s)
         return img
 
     def close(self) -> None:

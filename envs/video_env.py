@@ -20,9 +20,10 @@ from videodrive.envs import collection, driving, layout, mdp
 from videodrive.envs.agent_view import AgentView
 from videodrive.envs.chunks import training_run_stop
 from videodrive.envs.collection import ClipTables
-from videodrive.envs.config import DEFAULT_CONFIG, make_config
-from videodrive.envs.errors import ResetNeeded
+from videodrive.envs.config import DEFAULT_CONFIG, VIEWS, make_config
+from videodrive.envs.errors import ConfigError, ResetNeeded
 from videodrive.envs.loop.scene import View
+from videodrive.envs.render import StateRenderer
 from videodrive.envs.sources import open_source
 
 
@@ -122,7 +123,7 @@ class VideoDriveEnv(gym.Env):
         self._stop = 0
         self._chunk: int | None = None
         self._x = self._f = 0.0
-        self._x0 = 0.0  # view="agent": the agent's x at the reset, where its box stays in the view
+        self._x0 = 0.0  # the agent's x at the reset: with view="agent" its box stays there in the view
         self._agent_view: View | None = None  # view="agent": the frame as the camera moved with the agent sees it
         self._theta = 90.0
         self._m = 0.0
@@ -132,6 +133,7 @@ class VideoDriveEnv(gym.Env):
         self._tally = driving.DrivingTally()
         self._reference_speed = driving.video_reference_speed(self.f_max)
         self._renderer = None
+        self._drawn_views: dict[int, AgentView] = {}  # see _drawn_view
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -164,6 +166,7 @@ class VideoDriveEnv(gym.Env):
             theta = float(layout.ANGLES_DEG[int(self.np_random.integers(layout.N_ANGLES))])
         self._frame, self._stop = start, stop
         self._x, self._f, self._theta = float(np.clip(x, 0, self.w - 1)), 0, theta
+        self._x0 = self._x  # where a camera riding with the agent starts: the recorded camera's place
         self._rest = 0
         self._done = False
         self._episode_span = (start, start + 1)
@@ -222,16 +225,34 @@ class VideoDriveEnv(gym.Env):
         return mdp.lane_centre(self._lanes.xs[i], x, self.w)
 
     def render(self):
+        """The state drawn on its frame (``render_mode="rgb_array"``) in the env's ``view``."""
+        return self.render_view(self.config["view"])
+
+    def render_view(self, view: str):
+        """The state drawn as ``view`` shows it, whatever the env's own view: ``"recorded"`` (the recorded frame, the
+        agent's box at x) or ``"agent"`` (the frame re-projected to a camera riding with the agent, the box at the
+        reset's x0: :meth:`~videodrive.envs.render.StateRenderer.draw_agent_view`). None unless
+        ``render_mode="rgb_array"``."""
         if self.render_mode != "rgb_array":
             return None
-        from videodrive.envs.render import StateRenderer
-
+        if view not in VIEWS:
+            raise ConfigError(f"view={view!r} is not a view; choose one of {list(VIEWS)}")
         if self._renderer is not None and self._renderer.cache is not self.cache:  # a collection moved to another clip
             self._renderer.close()
             self._renderer = None
         if self._renderer is None:
             self._renderer = StateRenderer(self.cache, self.config)
+        if view == "agent":
+            agent_view = self._views[self._clip] if self._views is not None else self._drawn_view(self._clip)
+            return self._renderer.draw_agent_view(agent_view, self._frame, self._x, self._x0, self.y_agent, self._f, self._theta)
         return self._renderer.draw(self._frame, self._x, self.y_agent, self._f, self._theta, self._theta_lane[self._frame])
+
+    def _drawn_view(self, clip: int) -> AgentView:
+        """Clip ``clip`` seen from a camera riding with the agent, for drawing it in an env whose own view is the
+        recorded one (made on the first draw)."""
+        if clip not in self._drawn_views:
+            self._drawn_views[clip] = AgentView(self._clips[clip], self.y_agent)
+        return self._drawn_views[clip]
 
     def close(self):
         if self._renderer is not None:
@@ -298,7 +319,6 @@ class VideoDriveEnv(gym.Env):
     # ------------------------------------------------------- the agent's view
     def _reset_agent_view(self):
         """The end of :meth:`reset` with ``view="agent"``: the camera at the recorded one's place, the box at x0."""
-        self._x0 = self._x
         self._agent_view = self._clip_view.frame(self._frame, 0.0)
         self._m = self._view_intersection(self._agent_view, self._theta)
         info = self._view_info(self._m, self._m, None, self._view_lane_centre(self._agent_view))

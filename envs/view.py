@@ -10,10 +10,10 @@ by
 near points much, far points little, the horizon (Z = ∞) not at all. Every function here applies that one formula
 with the depth it has for what it moves:
 
-* the maps (:func:`warp_maps`): each pixel by the depth its own inverse depth encodes (:func:`code_depth`; the
-  cache stores z_near/Z as uint8, :func:`~videodrive.envs.camera.normalised_inverse_depth`), forward, the nearer
-  pixel winning where two land on one, and the pixels nothing lands on marked unknown
-  (:data:`UNKNOWN_INV_DEPTH`, :data:`UNKNOWN_SEG`);
+* the maps (:func:`warp_maps`) and, for showing the view, the colour frame (:func:`warp_image`): each pixel by the
+  depth its own inverse depth encodes (:func:`code_depth`; the cache stores z_near/Z as uint8,
+  :func:`~videodrive.envs.camera.normalised_inverse_depth`), forward, the nearer pixel winning where two land on one,
+  and the pixels nothing lands on marked unknown (:data:`UNKNOWN_INV_DEPTH`, :data:`UNKNOWN_SEG`);
 * lane x positions and lane polylines (:func:`shift_xs`, :func:`shift_lanes`): by the road's depth at their row,
   Z = f·h/(v − v0) (:func:`row_depth`), which makes Δx = −d·(v − v0)/h · w/W, linear in the row, so a polyline moved
   point by point is the line moved (its x at any row, interpolated or extrapolated, moves by that row's Δx);
@@ -82,33 +82,62 @@ def map_shifts(inv_depth: np.ndarray, camera: Camera, w: int, z_near: float, d: 
     return code_shifts(camera, w, z_near, d)[np.asarray(inv_depth, dtype=np.uint8)]
 
 
-def warp_maps(maps: np.ndarray, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Forward-warp (2, h, w) uint8 maps (channel 0 inverse depth, channel 1 segmentation) by per-pixel x shifts.
-
-    Pixel (y, x) lands on (y, ⌊x + shift + ½⌋) (rows do not move: a lateral move keeps every row); one landing
-    outside the frame is dropped. Where several land on one pixel the one with the larger inverse depth (the
-    nearer) wins, and among equally near ones the larger segmentation value. Returns the warped maps and ``known``
-    (h, w) bool: where some pixel landed. The others are unknown: :data:`UNKNOWN_INV_DEPTH` in channel 0 and
-    :data:`UNKNOWN_SEG` in channel 1. All shifts 0 gives the maps back.
-    """
-    _, h, w = maps.shape
+def landing_slots(shifts: np.ndarray) -> np.ndarray:
+    """Where each pixel of an (h, w) frame lands when it moves by its x shift, as flat indices into the frame:
+    pixel (y, x) lands on (y, ⌊x + shift + ½⌋) (rows do not move: a lateral move keeps every row); one landing
+    outside the frame gets the slot h·w, one past the end."""
+    h, w = shifts.shape
     tx = np.floor(shifts + 0.5).astype(np.int32)  # x + shift rounded half up, for whole x
     tx += np.arange(w, dtype=np.int32)
     target = np.arange(0, h * w, w, dtype=np.int32)[:, None] + tx
-    target[(tx < 0) | (tx >= w)] = h * w  # off the frame: one slot past the end, dropped below
+    target[(tx < 0) | (tx >= w)] = h * w
+    return target
+
+
+def nearest_landing(keys: np.ndarray, target: np.ndarray, size: int) -> np.ndarray:
+    """Per slot of a frame of ``size`` pixels the largest of the ``keys`` (≥ 1, one per pixel) that land on it by
+    ``target`` (:func:`landing_slots`), 0 where none lands: a key that orders by inverse depth first makes the nearer
+    pixel win."""
+    best = np.zeros(size + 1, keys.dtype)
+    np.maximum.at(best, target.ravel(), keys.ravel())
+    return best[:-1]
+
+
+def warp_maps(maps: np.ndarray, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward-warp (2, h, w) uint8 maps (channel 0 inverse depth, channel 1 segmentation) by per-pixel x shifts.
+
+    Pixel (y, x) lands on (y, ⌊x + shift + ½⌋) (:func:`landing_slots`); one landing outside the frame is dropped.
+    Where several land on one pixel the one with the larger inverse depth (the nearer) wins, and among equally near
+    ones the larger segmentation value. Returns the warped maps and ``known`` (h, w) bool: where some pixel landed.
+    The others are unknown: :data:`UNKNOWN_INV_DEPTH` in channel 0 and :data:`UNKNOWN_SEG` in channel 1. All
+    shifts 0 gives the maps back.
+    """
+    _, h, w = maps.shape
     # One int per pixel that orders by inverse depth first, then segmentation; 0 stays "nothing landed".
     key = maps[0].astype(np.int32) << 8
     key |= maps[1]
     key += 1
-    best = np.zeros(h * w + 1, np.int32)
-    np.maximum.at(best, target.ravel(), key.ravel())
-    best = best[:-1]
+    best = nearest_landing(key, landing_slots(shifts), h * w)
     known = best > 0
     best -= 1
     out = np.empty((2, h * w), np.uint8)
     out[0] = np.where(known, best >> 8, UNKNOWN_INV_DEPTH)
     out[1] = np.where(known, best & 0xFF, UNKNOWN_SEG)
     return out.reshape(2, h, w), known.reshape(h, w)
+
+
+def warp_image(image: np.ndarray, inv_depth: np.ndarray, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward-warp an (h, w, 3) uint8 colour frame by per-pixel x shifts, as :func:`warp_maps` warps the maps: each
+    pixel lands where its shift takes it, the nearer (larger ``inv_depth``, the frame's (h, w) inverse-depth map)
+    winning. Returns the warped frame (black where nothing landed) and ``known`` (h, w) bool."""
+    h, w, _ = image.shape
+    rgb = image.astype(np.int64)
+    key = (inv_depth.astype(np.int64) << 24) | (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+    best = nearest_landing(key + 1, landing_slots(shifts), h * w)
+    known = best > 0
+    best = np.where(known, best - 1, 0)
+    out = np.stack([(best >> 16) & 0xFF, (best >> 8) & 0xFF, best & 0xFF], axis=-1).astype(np.uint8)
+    return out.reshape(h, w, 3), known.reshape(h, w)
 
 
 def shift_xs(xs: np.ndarray | Sequence[float], camera: Camera, w: int, y: float, d: float) -> np.ndarray:
@@ -139,6 +168,6 @@ def shift_boxes(boxes: np.ndarray, camera: Camera, w: int, d: float) -> np.ndarr
 
 __all__ = [
     "CODE_MAX", "UNKNOWN_INV_DEPTH", "UNKNOWN_SEG", "bottom_row_depth", "code_depth", "code_shifts", "image_shift",
-    "map_shifts",
-    "row_depth", "shift_boxes", "shift_lanes", "shift_xs", "warp_maps",
+    "landing_slots", "map_shifts", "nearest_landing", "row_depth", "shift_boxes", "shift_lanes", "shift_xs", "warp_image",
+    "warp_maps",
 ]

@@ -126,3 +126,37 @@ def test_the_heading_is_measured_against_the_road_so_the_agent_drives_where_it_w
         assert a["frame"] == r["frame"] and a["theta_reference"] == r["theta_lane"]
         assert a["x"] + a["x_cam"] / u._clip_view.metres_per_pixel == pytest.approx(r["x"])
     assert any(abs(a["theta_lane"] - r["theta_lane"]) > 0.5 for (_, _, a), (_, _, r) in zip(moved, recorded))
+
+
+def test_render_draws_either_view_and_the_agents_one_follows_the_agent(session_cache):
+    """``render_view``: at the reset both views show the same picture below the text; after drifting left the
+    agent's view shows, at its bottom left, what the recorded camera never saw; ``render``
+    draws the env's own view; a name that is not a view is refused naming the valid ones."""
+    from videodrive.envs.config import ConfigError
+    from videodrive.envs.render import UNSEEN_COLOUR
+
+    env = gym.make(VIDEO_DRIVE_ID, video=SYNTHETIC, cache_dir=str(session_cache), mode="test", render_mode="rgb_array")
+    env.reset()
+    u = env.unwrapped
+    band = 96  # rows of the two text lines (scale 3)
+    recorded, agent = u.render_view("recorded"), u.render_view("agent")
+    assert recorded.shape == agent.shape and np.array_equal(recorded[band:], agent[band:])
+    assert np.array_equal(env.render(), recorded)
+    for _ in range(8):
+        env.step(np.array([3, LEFT]))
+    assert u._x < u._x0 - 5
+    recorded, agent = u.render_view("recorded"), u.render_view("agent")
+    unseen = np.all(agent == np.array(UNSEEN_COLOUR, np.uint8), axis=-1)
+    # Moved left, the camera sees the road move right: at the bottom, nearest, the left edge is what the recorded
+    # camera never saw, by more than the agent's own pixels there (3 drawn pixels each).
+    assert unseen[-20:, : int(3 * (u._x0 - u._x))].all()
+    assert not np.all(recorded == np.array(UNSEEN_COLOUR, np.uint8), axis=-1).any()
+    assert not np.array_equal(recorded[band:], agent[band:])
+    agent_env = gym.make(VIDEO_DRIVE_ID, video=SYNTHETIC, cache_dir=str(session_cache), mode="test",
+                         render_mode="rgb_array", view="agent")
+    agent_env.reset()
+    for _ in range(8):
+        agent_env.step(np.array([3, LEFT]))
+    assert np.array_equal(agent_env.render(), agent)  # the agent-view env draws its own view: the same picture
+    with pytest.raises(ConfigError, match="recorded"):
+        u.render_view("bird")

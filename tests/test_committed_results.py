@@ -32,7 +32,8 @@ STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast"
 BLOCKS = {"default": ("README.md", "reports"), "paper-fast": ("README.md", "reports/paper-fast"),
           "driving": ("README.md", "reports/driving"),
           "generalise": ("results/generalise/README.md", "../../reports/generalise"),
-          "closed-loop": ("results/closed-loop/README.md", "../../reports/closed-loop")}
+          "closed-loop": ("results/closed-loop/README.md", "../../reports/closed-loop"),
+          "closed-loop-agent-view": ("results/closed-loop-agent-view/README.md", "../../reports/closed-loop-agent-view")}
 
 
 @functools.cache
@@ -101,20 +102,24 @@ def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_th
     assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
 
 
-def test_the_closed_loop_store_is_complete_and_its_reports_are_what_it_gives(tmp_path):
-    """results/closed-loop: every run of the closed-loop profile finished, every run on a recorded synthetic clip
-    tested in its world's closed loop too, and closed_loop.md and the claims are what the store gives."""
-    grid = committed_grid("closed-loop")
-    profile = load_profile("closed-loop")
+@pytest.mark.parametrize("name", ["closed-loop", "closed-loop-agent-view"])
+def test_the_closed_loop_stores_are_complete_and_their_reports_are_what_they_give(name, tmp_path):
+    """results/closed-loop and results/closed-loop-agent-view: every run of the profile finished, every run on a
+    recorded synthetic clip (in the profile's view) tested in its world's closed loop too, and closed_loop.md and
+    the claims are what the store gives."""
+    grid = committed_grid(name)
+    profile = load_profile(name)
     assert sorted(grid.envs) == sorted(profile.envs) and sorted(grid.agents) == sorted(profile.agents)
     assert len(grid.runs) == len(profile.envs) * len(profile.agents) * profile.seeds
     assert all(r.status == "finished" and r.sealed for r in grid.runs)
+    view = profile.env_config.get("view", "recorded")
     for r in grid.runs:
         clip = r.key.env.startswith("synthetic:")
         assert (r.closed_loop_test is not None) == clip, r.key
         if clip:
             assert r.closed_loop_test["env_spec"] == r.key.env.replace("synthetic:", "loop:")
-    reports = REPO / "reports" / "closed-loop"
+            assert r.config["env_config"].get("view", "recorded") == view, r.key
+    reports = REPO / "reports" / name
     for path in closed_loop_table(grid, tmp_path) + [write_claims(grid, tmp_path)]:
         assert path.read_bytes() == (reports / path.name).read_bytes(), f"{path.name}: run `make report`"
 

@@ -99,9 +99,13 @@ def test_page_holds_tables_curves_claims_replays_and_facts(reports: Path, store:
     assert len(re.findall(r'src="media/curves-[^"]+\.png"', html)) == 4  # a panel per env
     assert 'href="perception.html"' in html
     # Both test episodes of the synthetic clip replayed, as browser video, and each matching its stored rewards.
+    # Then the learner's episode in both views: its replay above, and the same episode from a camera riding with it.
     videos = re.findall(r'<source src="(media/replay-[^"]+)" type="([^"]+)"', html)
-    assert len(videos) == 2 and all(t.startswith(("video/mp4", "video/webm")) for _, t in videos)
-    assert text.count("Replayed rewards equal the stored ones") == 2
+    assert all(t.startswith(("video/mp4", "video/webm")) for _, t in videos)
+    learner, intelligent, recorded_view, agent_view = (v for v, _ in videos)
+    assert recorded_view == learner != intelligent and agent_view == learner.replace(".", "-agent-view.", 1)
+    assert "as the recorded camera saw it" in text and "from a camera riding with the agent" in text
+    assert text.count("Replayed rewards equal the stored ones") == 4
     # Missing things are said, not shown as broken players.
     assert f"The clip {GONE_CLIP}.mp4 is not on this machine" in text
     assert "This store has no stored actions: rerun with a newer videodrive." in text

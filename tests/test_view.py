@@ -94,6 +94,23 @@ def test_the_warp_moves_near_pixels_more_lets_the_nearer_win_and_marks_what_noth
     assert not known[:, 6:].any() and known[:, :6].all() and np.array_equal(warped[:, :, :6], maps[:, :, 2:])
 
 
+def test_the_colour_frame_moves_as_its_maps_do_the_nearer_pixel_winning():
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, (4, 8, 3), dtype=np.uint8)
+    inv = np.full((4, 8), 10, np.uint8)
+    inv[0, 2] = 200  # near
+    shifts = np.zeros((4, 8))
+    warped, known = view.warp_image(image, inv, np.zeros((4, 8)))
+    assert known.all() and np.array_equal(warped, image)  # no move: the frame itself
+    shifts[0, 2] = 3.0  # the near pixel lands on the far one at column 5
+    warped, known = view.warp_image(image, inv, shifts)
+    assert np.array_equal(warped[0, 5], image[0, 2]) and not known[0, 2] and (warped[0, 2] == 0).all()
+    maps = np.stack([inv, np.zeros_like(inv)])
+    assert np.array_equal(known, view.warp_maps(maps, shifts)[1])  # the same pixels land as the maps'
+    warped, known = view.warp_image(image, inv, np.full((4, 8), -2.0))
+    assert not known[:, 6:].any() and np.array_equal(warped[:, :6], image[:, 2:])
+
+
 def test_on_the_synthetic_world_the_free_grounds_iou_within_half_a_lane_meets_the_goal():
     """The re-projection of the clip's camera's ground truth against the truth rendered at the moved pose, at half a
     lane each way, measured here on a few frames of straight-day."""
