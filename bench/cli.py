@@ -15,7 +15,7 @@ from videodrive.envs.errors import VideoDriveError
 
 #: Subcommand modules (videodrive.bench.commands.<name>), in --help order.
 COMMANDS = ("synth", "perceive", "render", "bench", "rescore", "progress", "machine_speed", "cache", "envs",
-            "view_check")
+            "view_check", "probe")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -40,7 +40,7 @@ ADDED_LATER: dict[str, Any] = {"agent_config.channels_last": False, "profile.age
                                 "agent_config.network.conv_stride": 1, "agent_config.network.max_pool": True,
                                 "device": "cpu", "env_config.reward": "paper", "env_config.lane_edges": "raw",
                                 "env_config.lane_centre": "nearest", "env_config.train_episode": "chunk",
-                                "env_config.view": "recorded",
+                                "env_config.view": "recorded", "env_config.steering": "image",
                                 "profile.closed_loop_test": False}
 #: Verdicts of a cell that do not make the stores disagree.
 AGREEING = ("identical", "agree", "untestable")

@@ -475,7 +475,7 @@ def write_html_report(grid: Grid, store: ResultStore, out: str | os.PathLike[str
     before = {p for p in (out / MEDIA).iterdir() if p.name.startswith(MEDIA_PREFIXES)}
     panels = curve_panels(grid, out)
     clips = clip_views(grid, out, cache_dir)
-    media = [out / p.image for p in panels] + [out / s.video for c in clips for s in c.sides if s.video]
+    media = [out / p.image for p in panels] + list(dict.fromkeys(out / s.video for c in clips for s in c.sides + c.views if s.video))
     for stale in before - set(media):
         stale.unlink()
     env = templates()

@@ -19,6 +19,7 @@ from videodrive.envs.chunks import TRAIN_EPISODES
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.lane_steadiness import LANE_EDGES
 from videodrive.envs.mdp import LANE_CENTRES
+from videodrive.envs.mdp import STEERINGS as STEERING_FUNCTIONS
 from videodrive.envs.mdp import REWARDS as REWARD_FUNCTIONS
 
 #: Every key VideoDrive-v0 understands, its default, and what it means.
@@ -35,6 +36,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "view": "recorded",  # "recorded": the recorded camera's (the paper's); "agent": the frame re-projected to a camera moved across the road with the agent
     # actions (paper §4.1)
     "f_max": 5,  # largest speed: frames advanced per step
+    "steering": "image",  # "image": the angle is the heading in the image (the paper's); "lane": it is read from the lane's direction (90° holds the lane)
     # motion (paper §6.1, docs/design.md#motion)
     "motion": "consistent",  # "consistent" (x keeps when heading along the lane) or "paper" (as printed)
     "pixels_per_frame": 1.0,  # k: lateral px per frame advanced
@@ -72,6 +74,7 @@ DEFAULT_W: int = DEFAULT_CONFIG["w"]
 DEFAULT_AGENT_HEIGHT: float = DEFAULT_CONFIG["agent_height"]
 
 MOTIONS = ("consistent", "paper")
+STEERINGS = tuple(STEERING_FUNCTIONS)
 REWARDS = tuple(REWARD_FUNCTIONS)
 MODES = ("train", "test")
 SPLITS = ("chunk", "clip")
@@ -106,6 +109,7 @@ def rules(c: Mapping[str, Any]) -> dict[str, Rule]:
         "agent_width": between_0_and_w,
         "agent_height": between_0_and_w,
         "motion": one_of(MOTIONS),
+        "steering": one_of(STEERINGS),
         "reward": one_of(REWARDS),
         "lane_edges": one_of(LANE_EDGES),
         "lane_centre": one_of(LANE_CENTRES),

@@ -241,6 +241,29 @@ def move_paper(x: float, f: int, theta: float, theta_lane: float, k: float = 1.0
 MOTIONS = {"consistent": move_consistent, "paper": move_paper}
 
 
+# ------------------------------------------------------------------------- steering
+
+
+def heading_in_image(angle: float, theta_lane: float, low: float, high: float) -> float:
+    """θ′ of a steering action read in the image (the paper's, ``steering = "image"``): the action's angle itself.
+
+    See ``docs/design.md#action``.
+    """
+    return float(angle)
+
+
+def heading_from_lane(angle: float, theta_lane: float, low: float, high: float) -> float:
+    """θ′ of a steering action read from the lane (``steering = "lane"``): θ_lane + (angle − 90°), so 90° holds the
+    lane's direction and 80° turns 10° right of it, kept within the action's range [``low``, ``high``].
+
+    See ``docs/design.md#action``.
+    """
+    return float(min(max(theta_lane + angle - 90.0, low), high))
+
+
+STEERINGS = {"image": heading_in_image, "lane": heading_from_lane}
+
+
 # ------------------------------------------------------------------------- reward
 
 

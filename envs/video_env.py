@@ -102,6 +102,7 @@ class VideoDriveEnv(gym.Env):
         #: Each clip seen from a camera that rides with the agent (view="agent"), else None.
         self._views = [AgentView(t, self.y_agent) for t in self._clips] if c["view"] == "agent" else None
         self._move = mdp.MOTIONS[c["motion"]]
+        self._steer = mdp.STEERINGS[c["steering"]]
         self._reward = mdp.REWARDS[c["reward"]]
         self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
 
@@ -185,8 +186,8 @@ class VideoDriveEnv(gym.Env):
         if self._views is not None:
             return self._step_agent_view(action)
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
-        theta_new = float(layout.ANGLES_DEG[a])
         i, last = self._frame, self._stop - 1
+        theta_new = self._heading(a, i)
         i_new = i + f_new
         truncated = i_new > last
         if truncated:
@@ -217,6 +218,11 @@ class VideoDriveEnv(gym.Env):
         if self._done:
             info[driving.INFO_KEY] = self._tally.metrics(last - self._episode_span[0], self._reference_speed, reason).as_dict()
         return self._observation(), reward, terminated, truncated, info
+
+    def _heading(self, a: int, i: int) -> float:
+        """θ′ of angle index ``a`` taken at frame ``i``, as ``steering`` reads it (the recorded frame's θ_lane: the
+        road's direction, in either view)."""
+        return self._steer(float(layout.ANGLES_DEG[a]), self._theta_lane[i], layout.ANGLES_DEG[0], layout.ANGLES_DEG[-1])
 
     def _lane_centre(self, i: int, x: float) -> float:
         """l′ of frame ``i`` for an agent at ``x``, as ``lane_centre`` forms it (docs/design.md#lane-centre)."""
@@ -294,9 +300,18 @@ class VideoDriveEnv(gym.Env):
         return mdp.max_intersection(box, self._boxes[frame], theta)
 
     def _observation(self) -> dict[str, np.ndarray]:
-        i = self._frame
-        s = layout.Scalars(self._x, self._f, self._theta, self._left[i], self._right[i], self._theta_lane[i])
-        return {"map": np.array(self._maps[i]), "scalars": layout.encode_scalars(s, self.w, self.f_max)}
+        return self.observation_at(self._frame, self._x, self._f, self._theta)
+
+    def observation_at(self, frame: int, x: float, f: int = 0, theta: float = 90.0) -> dict[str, np.ndarray]:
+        """The recorded view's observation at ``frame`` of the clip being played with the agent at ``x`` (px), after
+        speed ``f`` and heading ``theta`` (°): what the env would hand a policy in that state, for probing what the
+        policy reads (:mod:`videodrive.bench.probe`). The env's own state is not touched."""
+        s = layout.Scalars(x, f, theta, self._left[frame], self._right[frame], self._theta_lane[frame])
+        return {"map": np.array(self._maps[frame]), "scalars": layout.encode_scalars(s, self.w, self.f_max)}
+
+    def lane_edges_at(self, frame: int) -> tuple[float, float]:
+        """(l_lane, r_lane) at the agent row of ``frame`` of the clip being played, as ``lane_edges`` forms them."""
+        return float(self._left[frame]), float(self._right[frame])
 
     def _info(self, m: float, m_new: float, reason: str | None, l_prime: float) -> dict[str, Any]:
         i = self._frame
@@ -333,8 +348,8 @@ class VideoDriveEnv(gym.Env):
         re-projected lanes lean as the camera leaves the recorded place, and measured against them a held heading
         would settle where they lean as much, a feedback no car has."""
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
-        theta_new = float(layout.ANGLES_DEG[a])
         i, last = self._frame, self._stop - 1
+        theta_new = self._heading(a, i)
         i_new = min(i + f_new, last)
         truncated = i + f_new > last
         c, x0 = self.config, self._x0

@@ -182,6 +182,9 @@ def test_stale_media_is_removed_and_other_files_kept(store: ResultStore, reports
     (media / "notes.txt").write_text("mine")
     html_only(store, reports, tmp_path)
     assert not (media / "replay-old-run.mp4").exists() and (media / "notes.txt").read_text() == "mine"
+    html_only(store, reports, tmp_path)  # written again over itself: nothing the page shows is taken for stale
+    refs = [r for r in Page((tmp_path / "index.html").read_text()).refs if r.startswith(MEDIA)]
+    assert any(r.endswith("-agent-view.mp4") for r in refs) and all((tmp_path / r).is_file() for r in refs)
 
 
 def test_perception_page_shows_the_markdown_and_its_contact_sheets(store: ResultStore, reports: Path,

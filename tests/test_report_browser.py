@@ -51,7 +51,7 @@ def test_index_loads_cleanly_and_its_videos_play(browser, reports: Path, tmp_pat
     assert image_problems(browser) == []
     assert len(browser.find_elements("css selector", "img")) >= 5  # four curve panels and Figure 5
     videos = video_states(browser)
-    assert len(videos) == 2
+    assert len(videos) == 4  # the best learner's and the intelligent agent's test episodes, then the learner's in both views
     for v in videos:
         assert v["playable"] in ("probably", "maybe") and v["error"] is None, v
         assert v["played"] > 0, f"{v['src']} did not advance when played: {v}"
