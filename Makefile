@@ -8,7 +8,7 @@ export VIDEODRIVE_CACHE_DIR ?= $(CURDIR)/.cache/videodrive
 # `videodrive perceive --evaluate` reads it through $VIDEODRIVE_DATA (empty: not there).
 export VIDEODRIVE_DATA ?= $(wildcard $(abspath $(CURDIR)/../shared/data))
 
-.PHONY: install bench report paper-fast driving closed-loop closed-loop-agent-view generalise lint docs test test-slow benchmarks clean
+.PHONY: install bench report paper-fast driving driving-lane closed-loop closed-loop-agent-view generalise lint docs test test-slow benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,10 +39,10 @@ bench: install
 	@echo "make bench: the reports of this run are in $(BENCH_REPORTS); compare it with the committed run:" \
 		"$(BIN)/videodrive report --compare $(RESULTS) $(BENCH_RESULTS)"
 
-## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/, reports/closed-loop/ and
-## reports/closed-loop-agent-view/ from the committed result stores, with the README's blocks of the first three and the
-## blocks of results/generalise/, results/closed-loop/ and results/closed-loop-agent-view/README.md, and reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without running
-## anything
+## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/, reports/closed-loop/,
+## reports/closed-loop-agent-view/ and reports/driving-lane/ from the committed result stores, with the README's blocks
+## of the first three and the blocks of the other stores' own README.md, and reports/paper.md (the paper's Tables 1
+## and 2 beside paper-fast's), without running anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
 	$(BIN)/videodrive report --results results/generalise --reports reports/generalise --readme results/generalise/README.md
@@ -50,6 +50,7 @@ report: install
 	$(BIN)/videodrive report --results results/driving --reports reports/driving --readme README.md
 	$(BIN)/videodrive report --results results/closed-loop --reports reports/closed-loop --readme results/closed-loop/README.md
 	$(BIN)/videodrive report --results results/closed-loop-agent-view --reports reports/closed-loop-agent-view --readme results/closed-loop-agent-view/README.md
+	$(BIN)/videodrive report --results results/driving-lane --reports reports/driving-lane --readme results/driving-lane/README.md
 
 ## paper-fast: the paper's 1500 episodes on the fast preset (22.5 h of CPU here): resumes results/paper-fast, so run it
 ## in slices (stop it at any point; commit the finished runs, and its reports/paper-fast/ once the grid is complete)
@@ -60,6 +61,12 @@ paper-fast: install
 ## results/driving, so run it in slices; its reports go to reports/driving/
 driving: install
 	$(BIN)/videodrive bench --profile driving --workers $(WORKERS) --resume --results results/driving --reports reports/driving
+
+## driving-lane: the driving profile's options with the steering read from the lane and the actors' heads started near
+## uniform, the paper's learners and both baselines on the three real clips (about half an hour on 2 workers):
+## resumes results/driving-lane; its reports go to reports/driving-lane/
+driving-lane: install
+	$(BIN)/videodrive bench --profile driving-lane --workers $(WORKERS) --resume --results results/driving-lane --reports reports/driving-lane
 
 ## closed-loop: the paper's learners and both baselines on the synthetic scenarios, trained on the recorded clip and in
 ## its closed loop, each clip-trained policy tested in both (hours): resumes results/closed-loop, so run it in slices;

@@ -15,6 +15,7 @@ Read top to bottom:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ from videodrive.agents.learner import (
 from videodrive.envs.episode import Episode
 from videodrive.agents.policy import ActorSet
 from videodrive.agents.returns import discounted_returns
+from videodrive.envs.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,10 @@ class PGConfig(LearnerConfig):
     baseline: float | None = None  # the constant baseline b; None: the batch mean of G_t
     normalize_advantages: bool = False  # divide G_t − b by its batch std
     entropy_coef: float = 0.0  # entropy bonus (not in the paper)
+    # The actors' last layer (the logits) scaled by this at initialisation, its bias zeroed: 0.01 starts every
+    # policy near uniform and alike in all states (Andrychowicz et al. 2021, "What Matters in On-Policy RL"); 1.0
+    # (the default): torch's initialisation as it is, the committed stores' (docs/design.md#the-learned-policies-hold-one-action).
+    actor_head_scale: float = 1.0
     # Play a batch's K episodes side by side on K copies of the env, one forward pass a step for all (the
     # policy is fixed within a batch, so the update is the same); False: one after the other.
     batched_play: bool = True
@@ -50,6 +56,12 @@ class PolicyGradient(Learner):
 
     def build(self) -> None:
         self.policy = ActorSet(self.map_shape, self.n_speeds, self.n_angles, self.factored, self.config.network)
+        scale = self.config.actor_head_scale
+        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+            raise ConfigError(f"actor_head_scale={scale!r}: give a positive number (0.01 starts the policy near uniform, "
+                              "1.0 keeps torch's initialisation)")
+        if scale != 1.0:
+            self.policy.scale_heads(scale)
         self.batch: list[Rollout] = []
         self._played_maps: dict[int, torch.Tensor] = {}  # id(obs["map"]) → that map as the actors were given it
 

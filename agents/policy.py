@@ -68,6 +68,13 @@ class ActorSet(nn.Module):
         self.actors = nn.ModuleDict({name: Actor(map_shape, n, config) for name, n in sizes.items()})
         self.numpy_acting = NumpyActing({name: (actor.torso, actor.logits) for name, actor in self.actors.items()})
 
+    @torch.no_grad()
+    def scale_heads(self, scale: float) -> None:
+        """Scale every actor's logits layer by ``scale`` and zero its bias (an initialisation: see ``PGConfig``)."""
+        for actor in self.actors.values():
+            actor.logits.weight.mul_(scale)
+            actor.logits.bias.zero_()
+
     def targets(self, actions: torch.Tensor) -> dict[str, torch.Tensor]:
         """Each actor's action index of env-form actions ``(B, 2)``."""
         if self.factored:

@@ -37,6 +37,7 @@ EXPECTED = ("git", "versions.*", "env_spec", "env_config.cache_dir", "*.model", 
 #: config.json fields added after runs were made, with what a record made before them had in effect: absent on
 #: one side and this value on the other is no difference (it is how the code reads such a record, too).
 ADDED_LATER: dict[str, Any] = {"agent_config.channels_last": False, "profile.agent_options": {},
+                                "agent_config.actor_head_scale": 1.0,
                                 "agent_config.network.conv_stride": 1, "agent_config.network.max_pool": True,
                                 "device": "cpu", "env_config.reward": "paper", "env_config.lane_edges": "raw",
                                 "env_config.lane_centre": "nearest", "env_config.train_episode": "chunk",

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from videodrive.agents import paper_learners
-from videodrive.bench import stats
+from videodrive.bench import driving_tables, stats
 from videodrive.bench.claims import write_claims
 from videodrive.bench.closed_loop_tables import closed_loop_table
 from videodrive.bench.profiles import load_profile
@@ -33,7 +33,8 @@ BLOCKS = {"default": ("README.md", "reports"), "paper-fast": ("README.md", "repo
           "driving": ("README.md", "reports/driving"),
           "generalise": ("results/generalise/README.md", "../../reports/generalise"),
           "closed-loop": ("results/closed-loop/README.md", "../../reports/closed-loop"),
-          "closed-loop-agent-view": ("results/closed-loop-agent-view/README.md", "../../reports/closed-loop-agent-view")}
+          "closed-loop-agent-view": ("results/closed-loop-agent-view/README.md", "../../reports/closed-loop-agent-view"),
+          "driving-lane": ("results/driving-lane/README.md", "../../reports/driving-lane")}
 
 
 @functools.cache
@@ -100,6 +101,24 @@ def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_th
         assert {r.config["env_config"][key] for r in video_runs} == {value}, key
     block = results_block(grid, "reports/driving")
     assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
+
+
+def test_the_driving_lane_store_is_complete_on_its_options_and_its_reports_are_what_it_gives(tmp_path):
+    """results/driving-lane: every run of the driving-lane profile finished, each on the profile's env options, each
+    learner that has the setting on its actor-head scale, and its driving tables and claims what the store gives."""
+    grid = committed_grid("driving-lane")
+    profile = load_profile("driving-lane")
+    assert sorted(grid.envs) == sorted(REAL_CLIPS) and sorted(grid.agents) == sorted(profile.agents)
+    assert len(grid.runs) == len(REAL_CLIPS) * len(profile.agents) * profile.seeds
+    assert all(r.status == "finished" and r.sealed for r in grid.runs)
+    for r in grid.runs:
+        for key, value in profile.env_config.items():
+            assert r.config["env_config"][key] == value, (r.key, key)
+        if r.key.agent in ("pg-ma", "pg-sa", "a2c-ma", "a2c-sa"):
+            assert r.config["agent_config"]["actor_head_scale"] == 0.01, r.key
+    reports = REPO / "reports" / "driving-lane"
+    for path in driving_tables.write_driving_tables(grid, tmp_path) + [write_claims(grid, tmp_path)]:
+        assert path.read_bytes() == (reports / path.name).read_bytes(), f"{path.name}: run `make report`"
 
 
 @pytest.mark.parametrize("name", ["closed-loop", "closed-loop-agent-view"])

@@ -445,3 +445,31 @@ def test_tensorboard_is_optional(env, tmp_path):
         agent.learn(total_episodes=1, tensorboard_dir=tmp_path / "tb")
         assert any((tmp_path / "tb").iterdir())
     assert agent.episodes_done == 1
+
+
+# ------------------------------------------------- the actors' head at initialisation
+@pytest.mark.parametrize("name", ["pg-ma", "a2c-sa"])
+def test_a_small_actor_head_starts_the_policy_near_uniform_and_leaves_the_rest_as_it_was(env, name):
+    """``actor_head_scale``: the logits layer scaled at initialisation, its bias zeroed, so every state's policy is
+    near uniform; the other layers (and the critic) are the default initialisation's, unchanged."""
+    plain, small = tiny(name, env), tiny(name, env, actor_head_scale=0.01)
+    obs, _ = env.reset(seed=0)
+    for actor in small.policy.actors:
+        with torch.no_grad():
+            p = small.policy.distribution(actor, *small.tensors(obs), small.prepared).probs
+            q = plain.policy.distribution(actor, *plain.tensors(obs), plain.prepared).probs
+        assert float(p.max() - p.min()) < 0.02 and float(small.policy.actors[actor].logits.bias.abs().max()) == 0.0
+        assert float(q.max() - q.min()) > float(p.max() - p.min())
+    a, b = params(plain), params(small)
+    assert a.keys() == b.keys()
+    for k in a:
+        if ".logits." in k:
+            assert torch.equal(b[k], a[k] * 0.01) if k.endswith("weight") else not b[k].any(), k
+        else:
+            assert torch.equal(a[k], b[k]), k
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), "small"])
+def test_a_bad_actor_head_scale_is_one_clear_error(env, value):
+    with pytest.raises(ConfigError, match="actor_head_scale"):
+        tiny("a2c-ma", env, actor_head_scale=value)

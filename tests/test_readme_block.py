@@ -84,7 +84,8 @@ def test_the_repository_readme_has_its_blocks_and_make_report_writes_them():
     for readme, profiles in (("README.md", ("default", "paper-fast", "driving")),
                              ("results/generalise/README.md", ("generalise",)),
                              ("results/closed-loop/README.md", ("closed-loop",)),
-                             ("results/closed-loop-agent-view/README.md", ("closed-loop-agent-view",))):
+                             ("results/closed-loop-agent-view/README.md", ("closed-loop-agent-view",)),
+                             ("results/driving-lane/README.md", ("driving-lane",))):
         text = (REPO / readme).read_text()
         for profile in profiles:
             begin, end = markers(profile)
