@@ -51,3 +51,18 @@ def test_holding_ninety_degrees_follows_the_lane_only_when_read_from_the_lane(se
     image_x, image_theta = drive("image")
     assert max(lane_x) - min(lane_x) < 1e-9 and len(set(np.round(lane_theta, 6))) > 1  # θ′ turns with the road
     assert max(image_x) - min(image_x) > 5 and set(image_theta) == {90.0}
+
+
+def test_the_closed_loop_reads_the_angle_as_the_clip_does():
+    """SynthLoop-v0 shares the key: with ``lane`` a held 90° heads along the θ_lane it measures the heading against."""
+    env = gym.make("videodrive/SynthLoop-v0", scenario="curved-day", mode="test", steering="lane")
+    _, info = env.reset(seed=0)
+    references, headings = [info["theta_reference"]], []
+    for _ in range(40):
+        _, _, terminated, truncated, info = env.step(np.array([3, layout.STRAIGHT_INDEX]))
+        headings.append(info["theta"])
+        references.append(info["theta_reference"])
+        if terminated or truncated:
+            break
+    env.close()
+    assert np.allclose(headings, references[:len(headings)]) and len(set(np.round(headings, 6))) > 1

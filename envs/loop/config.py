@@ -37,7 +37,7 @@ HEADING_REFERENCES = ("road", "view")
 #: (one world), VideoDrive-v0's ``lane_edges`` choices (SynthLoop-v0 has its own, :data:`LANE_EDGES`) and its ``view``
 #: (SynthLoop-v0's camera always rides with the agent).
 SHARED_KEYS = (
-    "w", "agent_width", "agent_height", "lane_centre", "f_max", "motion", "pixels_per_frame", "reward", "alpha",
+    "w", "agent_width", "agent_height", "lane_centre", "f_max", "steering", "motion", "pixels_per_frame", "reward", "alpha",
     "beta", "mu", "nu", "delta", "threshold", "collision_threshold", "rest_limit", "mode", "chunk_size",
     "chunk_stride", "train_episode", "max_chunks", "test_fraction", "split_seed",
 )

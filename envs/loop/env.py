@@ -81,6 +81,7 @@ class SynthLoopEnv(gym.Env):
         #: Metres across the road of one pixel at the agent row.
         self.metres_per_pixel = pose.metres_per_pixel(CAMERA, self.w, self.y_agent)
         self._move = mdp.MOTIONS[c["motion"]]
+        self._steer = mdp.STEERINGS[c["steering"]]
         self._reward = mdp.REWARDS[c["reward"]]
         self._weights = mdp.RewardWeights(c["alpha"], c["beta"], c["mu"], c["nu"], c["delta"], c["threshold"])
         self._react = c["traffic"] == "react"
@@ -154,7 +155,8 @@ class SynthLoopEnv(gym.Env):
                 "step() called after the episode ended (or before the first reset); call env.reset() first"
             )
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
-        theta_new = float(layout.ANGLES_DEG[a])
+        # θ′ as `steering` reads the angle: from the θ_lane the heading is measured against at this frame
+        theta_new = self._steer(float(layout.ANGLES_DEG[a]), self._heading_reference, layout.ANGLES_DEG[0], layout.ANGLES_DEG[-1])
         c = self.config
         i, last = self._frame, self._stop - 1
         truncated = i + f_new > last
