@@ -30,22 +30,26 @@ def test_a_bad_value_names_the_key_and_the_valid_ones(value):
         make_config({"steering": value})
 
 
+def hold_straight(env: gym.Env, steps: int) -> list[dict]:
+    """The info of the reset and of each step of ``env`` held at speed 3 and angle 90° (until the episode ends)."""
+    _, info = env.reset(seed=0)
+    infos = [info]
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step(np.array([3, layout.STRAIGHT_INDEX]))
+        infos.append(info)
+        if terminated or truncated:
+            break
+    env.close()
+    return infos
+
+
 def test_holding_ninety_degrees_follows_the_lane_only_when_read_from_the_lane(session_cache):
     """On the bends of curved-day, a held 90° keeps x when it is read from the lane (the consistent motion keeps an
-    agent heading along the lane) and drifts with the bends when it is a heading in the image, and the lane reward
-    then pays full alignment."""
+    agent heading along the lane) and drifts with the bends when it is a heading in the image."""
     def drive(steering: str) -> tuple[list[float], list[float]]:
-        env = gym.make(VIDEO_DRIVE_ID, video=CLIP, cache_dir=str(session_cache), mode="test", steering=steering)
-        _, info = env.reset()
-        xs, thetas = [info["x"]], []
-        for _ in range(60):
-            _, _, terminated, truncated, info = env.step(np.array([3, layout.STRAIGHT_INDEX]))
-            xs.append(info["x"])
-            thetas.append(info["theta"])
-            if terminated or truncated:
-                break
-        env.close()
-        return xs, thetas
+        infos = hold_straight(gym.make(VIDEO_DRIVE_ID, video=CLIP, cache_dir=str(session_cache), mode="test",
+                                       steering=steering), 60)
+        return [i["x"] for i in infos], [i["theta"] for i in infos[1:]]
 
     lane_x, lane_theta = drive("lane")
     image_x, image_theta = drive("image")
@@ -55,14 +59,7 @@ def test_holding_ninety_degrees_follows_the_lane_only_when_read_from_the_lane(se
 
 def test_the_closed_loop_reads_the_angle_as_the_clip_does():
     """SynthLoop-v0 shares the key: with ``lane`` a held 90° heads along the θ_lane it measures the heading against."""
-    env = gym.make("videodrive/SynthLoop-v0", scenario="curved-day", mode="test", steering="lane")
-    _, info = env.reset(seed=0)
-    references, headings = [info["theta_reference"]], []
-    for _ in range(40):
-        _, _, terminated, truncated, info = env.step(np.array([3, layout.STRAIGHT_INDEX]))
-        headings.append(info["theta"])
-        references.append(info["theta_reference"])
-        if terminated or truncated:
-            break
-    env.close()
-    assert np.allclose(headings, references[:len(headings)]) and len(set(np.round(headings, 6))) > 1
+    infos = hold_straight(gym.make("videodrive/SynthLoop-v0", scenario="curved-day", mode="test", steering="lane"), 40)
+    headings = [i["theta"] for i in infos[1:]]
+    references = [i["theta_reference"] for i in infos[:-1]]  # the θ_lane of the frame each step starts on
+    assert np.allclose(headings, references) and len(set(np.round(headings, 6))) > 1
