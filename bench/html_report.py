@@ -367,10 +367,10 @@ def both_views(run: RunData, side: Side, out: Path, cache_dir: str | os.PathLike
     same episode drawn in the other view, each titled by its view."""
     own = run_view(run)
     other = next(v for v in VIEW_TITLES if v != own)
-    name = f"{display_name(run.key.agent)}, seed {run.key.seed}"
-    first = Side(f"{name}, {VIEW_TITLES[own]}", side.video, side.mime, side.caption, note=side.note, ok=side.ok)
-    second = replay_side(run, f"{name}, {VIEW_TITLES[other]}", out, cache_dir, data, view=other)
-    second.title = f"{name}, {VIEW_TITLES[other]}"
+    first = Side("", side.video, side.mime, side.caption, note=side.note, ok=side.ok)
+    second = replay_side(run, "", out, cache_dir, data, view=other)
+    for shown, view in ((first, own), (second, other)):
+        shown.title = f"{display_name(run.key.agent)}, seed {run.key.seed}, {VIEW_TITLES[view]}"
     return [first, second]
 
 

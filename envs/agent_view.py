@@ -93,11 +93,16 @@ class AgentView:
             return View(np.array(t.cache.maps[i]), t.boxes[i], t.lanes.xs[i], t.theta_lane[i], t.left[i], t.right[i])
         maps = np.asarray(t.cache.maps[i])
         warped, _ = view.warp_maps(maps, view.map_shifts(maps[0], cam, w, self.clip.z_near, d))
-        boxes = [tuple(b) for b in view.shift_boxes(np.asarray(t.boxes[i]), cam, w, d).tolist()]
+        boxes = [tuple(b) for b in self.boxes(i, d).tolist()]
         xs = view.shift_xs(t.lanes.xs[i], cam, w, y, d).tolist()
         theta = mdp.theta_lane(view.shift_lanes(t.cache.lanes(i), cam, w, d), y, w, self._theta_mode)
         left, right = view.shift_xs([t.left[i], t.right[i]], cam, w, y, d).tolist()
         return View(warped, boxes, xs, float(theta), float(left), float(right))
+
+    def boxes(self, i: int, d: float) -> np.ndarray:
+        """Frame ``i``'s object boxes (N×4) seen from the camera moved ``d`` m: each moved by the road's depth at its
+        bottom edge."""
+        return view.shift_boxes(np.asarray(self.tables.boxes[i]), self.clip.camera, self.w, d)
 
     def lanes(self, i: int, d: float) -> list[np.ndarray]:
         """Frame ``i``'s lane polylines seen from the camera moved ``d`` m (for drawing the view)."""

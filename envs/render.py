@@ -80,8 +80,7 @@ class StateRenderer:
         d = agent_view.offset(x - x0)
         image, known = agent_view.image(frame, d, self.frames.read(frame))
         image[~known] = UNSEEN_COLOUR
-        seen = agent_view.frame(frame, d)
-        return self._compose(image, agent_view.lanes(frame, d), np.asarray(seen.boxes), x0, y, f, theta,
+        return self._compose(image, agent_view.lanes(frame, d), agent_view.boxes(frame, d), x0, y, f, theta,
                              [f"frame {frame}  speed f={f}  angle {theta:.0f} deg", f"agent's view: camera {d:+.2f} m"])
 
     def _compose(self, image: np.ndarray, lanes: Sequence[np.ndarray], boxes: np.ndarray, x: float, y: float, f: int,

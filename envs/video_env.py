@@ -99,8 +99,10 @@ class VideoDriveEnv(gym.Env):
         else:
             caches = [open_source(clips[0].source, c["perception"], w=c["w"], cache_dir=c["cache_dir"])]
         self._clips = [ClipTables.of(cache, self.y_agent, c["lane_edges"]) for cache in caches]  # edges formed once, here
-        #: Each clip seen from a camera that rides with the agent (view="agent"), else None.
-        self._views = [AgentView(t, self.y_agent) for t in self._clips] if c["view"] == "agent" else None
+        self._agent_mode = c["view"] == "agent"
+        #: Each clip seen from a camera that rides with the agent, made on first use (:meth:`_agent_view_of`):
+        #: view="agent" reads its clip's every step, and ``render_view("agent")`` draws it in either view.
+        self._agent_views: dict[int, AgentView] = {}
         self._move = mdp.MOTIONS[c["motion"]]
         self._steer = mdp.STEERINGS[c["steering"]]
         self._reward = mdp.REWARDS[c["reward"]]
@@ -134,7 +136,6 @@ class VideoDriveEnv(gym.Env):
         self._tally = driving.DrivingTally()
         self._reference_speed = driving.video_reference_speed(self.f_max)
         self._renderer = None
-        self._drawn_views: dict[int, AgentView] = {}  # see _drawn_view
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -172,7 +173,7 @@ class VideoDriveEnv(gym.Env):
         self._done = False
         self._episode_span = (start, start + 1)
         self._tally = driving.DrivingTally()
-        if self._views is not None:
+        if self._agent_mode:
             return self._reset_agent_view()
         self._m = self._intersection(self._x, start, theta)
         info = self._info(self._m, self._m, None, self._lane_centre(start, self._x))
@@ -183,7 +184,7 @@ class VideoDriveEnv(gym.Env):
             raise ResetNeeded(
                 "step() called after the episode ended (or before the first reset); call env.reset() first"
             )
-        if self._views is not None:
+        if self._agent_mode:
             return self._step_agent_view(action)
         f_new, a = layout.parse_action(action, self.f_max, self.action_space)
         i, last = self._frame, self._stop - 1
@@ -249,16 +250,15 @@ class VideoDriveEnv(gym.Env):
         if self._renderer is None:
             self._renderer = StateRenderer(self.cache, self.config)
         if view == "agent":
-            agent_view = self._views[self._clip] if self._views is not None else self._drawn_view(self._clip)
-            return self._renderer.draw_agent_view(agent_view, self._frame, self._x, self._x0, self.y_agent, self._f, self._theta)
+            return self._renderer.draw_agent_view(self._agent_view_of(self._clip), self._frame, self._x, self._x0, self.y_agent,
+                                                  self._f, self._theta)
         return self._renderer.draw(self._frame, self._x, self.y_agent, self._f, self._theta, self._theta_lane[self._frame])
 
-    def _drawn_view(self, clip: int) -> AgentView:
-        """Clip ``clip`` seen from a camera riding with the agent, for drawing it in an env whose own view is the
-        recorded one (made on the first draw)."""
-        if clip not in self._drawn_views:
-            self._drawn_views[clip] = AgentView(self._clips[clip], self.y_agent)
-        return self._drawn_views[clip]
+    def _agent_view_of(self, clip: int) -> AgentView:
+        """Clip ``clip`` seen from a camera riding with the agent (made once, on first use)."""
+        if clip not in self._agent_views:
+            self._agent_views[clip] = AgentView(self._clips[clip], self.y_agent)
+        return self._agent_views[clip]
 
     def close(self):
         if self._renderer is not None:
@@ -291,8 +291,8 @@ class VideoDriveEnv(gym.Env):
         self._clip, self.cache, self.n_frames = clip, t.cache, t.cache.n_frames
         self._maps, self._boxes, self._lanes = t.cache.maps, t.boxes, t.lanes
         self._theta_lane, self._left, self._right = t.theta_lane, t.left, t.right
-        if self._views is not None:
-            self._clip_view = self._views[clip]
+        if self._agent_mode:
+            self._clip_view = self._agent_view_of(clip)
 
     def _intersection(self, x: float, frame: int, theta: float) -> float:
         c = self.config
