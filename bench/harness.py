@@ -21,6 +21,7 @@ import time
 from collections.abc import Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
+from fnmatch import fnmatch
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ from tqdm import tqdm
 
 import videodrive.envs  # noqa: F401  (registers the env ids)
 from videodrive.agents import AGENTS, check_agent_name, check_preset_name, config_keys
+from videodrive.bench.compare import ADDED_LATER, EXPECTED, flatten
 from videodrive.bench.env_factory import check_env_spec, make_env
 from videodrive.bench.env_specs import loop_spec, parse_env_spec
 from videodrive.bench.executors import check_retries, make_executor
@@ -240,6 +242,7 @@ def run_grid(
     if not resume and held:
         raise ConfigError(f"the result store {store.root} already holds {held} of these runs; "
                           "rerun with --resume to continue it, or give a new --results directory")
+    check_finished_runs_match(done, store)
     runner = make_executor(executor, workers)
     runner.retries = retries
     prepare_envs(todo, progress)
@@ -285,6 +288,51 @@ def run_grid(
     seconds = time.time() - t0
     end_slice(store.root, slice_index, ran=ran, failed=len(failed), reading=_speed_reading(speed_check_s))
     return GridResult(ran, len(done), failed, seconds, claimed, elsewhere)
+
+
+def changed_options(spec: RunSpec, recorded: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """What a finished run's ``config.json`` (``recorded``) records differently from what ``spec`` asks for:
+    dotted field → (recorded, asked), over the episodes, the env options the run was given and the profile's
+    agent options (not ``device``: where a network runs does not change what it learns). A field the record does
+    not hold reads as :data:`~videodrive.bench.compare.ADDED_LATER` says the code read such a record; the fields
+    :data:`~videodrive.bench.compare.EXPECTED` to differ between machines (a model's path, the cache directory) are
+    not compared."""
+    asked = {"episodes": spec.episodes,
+             **flatten({"env_config": spec.env_config}),
+             **flatten({"agent_config": {k: v for k, v in spec.agent_options.items() if k != "device"}})}
+    have = flatten(recorded)
+    changed = {}
+    for key, value in asked.items():
+        if value == {} or any(fnmatch(key, pattern) for pattern in EXPECTED):
+            continue
+        held = have.get(key, ADDED_LATER.get(key, "(absent)"))
+        if _as_recorded(held) != _as_recorded(value):
+            changed[key] = (held, value)
+    return changed
+
+
+def _as_recorded(value: Any) -> Any:
+    """``value`` as a ``config.json`` holds it (tuples as lists, non-JSON values as their repr)."""
+    if isinstance(value, tuple):
+        return [_as_recorded(v) for v in value]
+    if isinstance(value, list):
+        return [_as_recorded(v) for v in value]
+    return value if isinstance(value, (int, float, str, bool, type(None), dict)) else repr(value)
+
+
+def check_finished_runs_match(finished: Sequence[RunSpec], store: ResultStore) -> None:
+    """A :class:`ConfigError` when a finished run of the store was made with other options than its spec asks for
+    (a profile changed since the store was made): resuming would keep it as it is, and the store would mix two
+    configurations. The line names how many, one run and its first difference, and the fix."""
+    stale = [(spec, changes) for spec in finished
+             if (changes := changed_options(spec, store.run(spec.key).config()))]
+    if stale:
+        spec, changes = stale[0]
+        key, (held, asked) = next(iter(changes.items()))
+        raise ConfigError(
+            f"the result store {store.root} holds {len(stale)} finished run(s) made with other options than these "
+            f"(e.g. {spec.key}: {key} = {held!r}, asked {asked!r}); give a new --results "
+            "directory, or delete those runs and rerun with --resume")
 
 
 def _speed_reading(seconds: float) -> SpeedReading | None:

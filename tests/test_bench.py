@@ -15,9 +15,10 @@ import psutil
 import pytest
 
 from videodrive.bench import cli
-from videodrive.bench.harness import plan
+from videodrive.bench.harness import changed_options, plan
+from videodrive.bench.runner import RunSpec
 from videodrive.bench.profiles import PROFILE_KEYS, builtin_profiles, load_profile
-from videodrive.bench.store import NO_PRESET, STORE_VERSION, ResultStore
+from videodrive.bench.store import NO_PRESET, STORE_VERSION, ResultStore, RunKey
 from videodrive.envs.errors import ConfigError
 from videodrive.envs.scratch import owner_pid, process_running
 
@@ -117,6 +118,43 @@ def test_a_rerun_without_resume_is_refused(tmp_path, capsys):
     code = cli.main(["bench", *small("random", seeds=1, episodes=2), "--results", str(results),
                      "--reports", str(tmp_path / "r"), "--no-progress"])
     assert code == 2 and "--resume" in capsys.readouterr().err
+
+
+def test_resuming_a_store_made_with_other_options_is_refused(tmp_path, capsys):
+    """A profile changed since its store was made: --resume would keep the old finished runs beside new ones, so it
+    is refused with one line naming the option, what the store holds and what is asked, and the fix."""
+    smoke = (Path(cli.__file__).parent / "profiles" / "smoke.toml").read_text()
+    changed = tmp_path / "steered.toml"
+    changed.write_text(smoke.replace("env_config = { w = 64, max_chunks = 4 }",
+                                     'env_config = { w = 64, max_chunks = 4, steering = "lane" }'))
+    args = ["--envs", "synthetic:straight-day", "--agents", "random", "--seeds", "1", "--episodes", "2"]
+    results, _ = bench(tmp_path, "once", "--profile", "smoke", *args)
+    capsys.readouterr()
+    for profile, extra, field in ((str(changed), [], "env_config.steering = 'image', asked 'lane'"),
+                                  ("smoke", ["--episodes", "3"], "episodes = 2, asked 3")):
+        code = cli.main(["bench", "--profile", profile, *args, *extra, "--resume", "--results", str(results),
+                         "--reports", str(tmp_path / "r"), "--no-progress"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1, err
+        assert "1 finished run(s) made with other options" in err[0] and field in err[0] and "new --results" in err[0]
+    # the same options resume (nothing left to run)
+    assert cli.main(["bench", "--profile", "smoke", *args, "--resume", "--results", str(results),
+                     "--reports", str(tmp_path / "r"), "--no-progress"]) == 0
+
+
+def test_a_record_without_a_field_added_later_reads_as_the_code_read_it():
+    """changed_options: a config.json made before a key existed holds what the code then did (compare.ADDED_LATER),
+    so asking for that value is no change and asking for another is; the model's path is not compared."""
+    spec = RunSpec(RunKey("desert", "pg-ma", "lean", 0), "desert.mp4",
+                   {"reward": "frames", "steering": "image", "perception": {"objects": {"model": "/here/m.onnx"}}},
+                   episodes=300, agent_options={"actor_head_scale": 1.0, "device": "cuda"})
+    old = {"episodes": 300, "env_config": {"reward": "frames", "perception": {"objects": {"model": "/there/m.onnx"}}},
+           "agent_config": {"lr": 1e-3, "device": "cpu"}}
+    assert changed_options(spec, old) == {}
+    steered = RunSpec(spec.key, spec.env_spec, {**spec.env_config, "steering": "lane"}, episodes=300,
+                      agent_options={"actor_head_scale": 0.01})
+    assert changed_options(steered, old) == {"env_config.steering": ("image", "lane"),
+                                             "agent_config.actor_head_scale": (1.0, 0.01)}
 
 
 # ------------------------------------------------------------ kill and resume
