@@ -15,12 +15,6 @@
   ``paper-fast`` and ``generalise`` keep ``fast``, whose stores were made with it.
 * ``tuned``: ``paper`` with lr 1e-4 for the paper's learners (the SB3
   references keep their SB3 learning rates).
-* ``driving``: ``lean`` with what the learning check of the ``driving`` profile chose against the learners'
-  lock-in on one action (docs/design.md#the-learned-policies-hold-one-action): the PG and A2C actors' last
-  layer ×0.01 at initialisation (``actor_head_scale``); PG's γ 0.9 (a shorter horizon: the return G_t − b of a
-  step then says more about its action than about how early in the episode it came); A2C's advantages centred
-  and scaled over batches of 5 episodes (``normalize_advantages``, ``episodes_per_update = 5``). Dueling DQN and
-  the SB3 references keep ``lean``'s settings.
 
 Why each preset is what it is — the learning checks and speed measurements that
 chose ``fast``'s network, ``lean``'s strided convolutions and ``tuned``'s
@@ -64,11 +58,6 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "tuned": {PAPER_LEARNERS: {"lr": 1e-4}},
 }
 PRESETS["lean"] = {**PRESETS["fast"], ALL_AGENTS: {**PRESETS["fast"][ALL_AGENTS], "network": LEAN_NETWORK}}
-#: The ``driving`` preset's settings of the PG and A2C learners on top of ``lean`` (see the module docstring).
-DRIVING_PG = {"actor_head_scale": 0.01, "gamma": 0.9}
-DRIVING_A2C = {"actor_head_scale": 0.01, "normalize_advantages": True, "episodes_per_update": 5}
-PRESETS["driving"] = {**PRESETS["lean"], "pg-ma": DRIVING_PG, "pg-sa": DRIVING_PG,
-                      "a2c-ma": DRIVING_A2C, "a2c-sa": DRIVING_A2C}
 
 
 def preset_config(agent_cls: type, preset: str, **overrides: Any):

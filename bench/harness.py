@@ -171,15 +171,28 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
 
 
 def agent_options(profile: Profile) -> dict[str, dict[str, Any]]:
-    """Each agent's share of the profile's ``agent_options``: the keys its config has. A key that no agent of the
-    profile has is a :class:`ConfigError` naming the keys they do have."""
+    """Each agent's share of the profile's ``agent_options``: the keys its config has, then the entries of the table
+    under its own name on top (``agent_options = { actor_head_scale = 0.01, "pg-ma" = { gamma = 0.9 } }``). A shared
+    key that no agent of the profile has, a table under a name that is not one of its agents, or a key of such a
+    table that agent's config lacks is a :class:`ConfigError` naming the valid ones."""
     have = {agent: config_keys(agent) for agent in profile.agents}
+    own = {k: v for k, v in profile.agent_options.items() if isinstance(v, dict) and k not in set().union(*have.values())}
+    shared = {k: v for k, v in profile.agent_options.items() if k not in own}
     valid = set().union(*have.values())
-    unknown = sorted(set(profile.agent_options) - valid)
+    unknown = sorted(set(shared) - valid)
     if unknown:
         raise ConfigError(f"profile {profile.name!r}: agent_options {unknown} is a setting of none of its agents "
                           f"{list(profile.agents)}; their settings are {sorted(valid)}")
-    return {agent: {k: v for k, v in profile.agent_options.items() if k in keys} for agent, keys in have.items()}
+    for agent, table in own.items():
+        if agent not in have:
+            raise ConfigError(f"profile {profile.name!r}: agent_options has a table for {agent!r}, which is not one of "
+                              f"its agents {list(profile.agents)}")
+        wrong = sorted(set(table) - have[agent])
+        if wrong:
+            raise ConfigError(f"profile {profile.name!r}: agent_options.{agent} {wrong} is not a setting of {agent}; "
+                              f"its settings are {sorted(have[agent])}")
+    return {agent: {**{k: v for k, v in shared.items() if k in keys}, **own.get(agent, {})}
+            for agent, keys in have.items()}
 
 
 def prepare_envs(specs: Sequence[RunSpec], progress: bool = True) -> None:

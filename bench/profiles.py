@@ -68,7 +68,8 @@ class Profile:
         factory=dict)
     agent_options: dict[str, Any] = _key(
         "agent config keys, each given to every agent of the profile whose config has it: {channels_last = true} "
-        "runs the learners' convolutions channels-last (faster on a CPU, other floats: docs/design.md); a key no "
+        "runs the learners' convolutions channels-last (faster on a CPU, other floats: docs/design.md); a table "
+        "under an agent's name holds keys for that agent alone, on top: {\"pg-ma\" = {gamma = 0.9}}; a key no "
         "agent of the profile has is refused", of_type(dict, "a table of agent config keys"), factory=dict)
     detector: str = _key("the object detector for real clips, relative to the data folder's models/",
                          of_type(str, "a model file name"), "yolo-fastest-1.1/yolo-fastest-1.1-320.onnx")

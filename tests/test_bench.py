@@ -318,3 +318,20 @@ def test_a_profiles_agent_options_reach_the_agents_that_take_them(tmp_path):
     assert runs["random"].config()["agent_config"] is None and runs["random"].finished
     with pytest.raises(ConfigError, match=r"\['channels_lst'\] is a setting of none of its agents .*'channels_last'"):
         plan(load_profile(bad))
+
+
+def test_a_table_under_an_agents_name_in_agent_options_is_that_agents_alone(tmp_path):
+    """``agent_options = { lr = …, "pg-ma" = { gamma = … } }``: the shared key goes to every agent that has it, the
+    table's keys to pg-ma alone, on top; a table for an agent the profile does not run, or with a key that agent
+    lacks, is refused naming the valid ones."""
+    text = ('envs = ["synthetic:straight-day"]\nagents = ["pg-ma", "a2c-ma", "random"]\nepisodes = 3\nseeds = 1\n'
+            'window = 3\nenv_config = { w = 64, max_chunks = 4 }\n')
+    profile = tmp_path / "own.toml"
+    profile.write_text(text + 'agent_options = { lr = 3e-4, "pg-ma" = { gamma = 0.9, lr = 1e-4 } }\n')
+    specs = {s.key.agent: s.agent_options for s in plan(load_profile(profile))[0]}
+    assert specs == {"pg-ma": {"lr": 1e-4, "gamma": 0.9}, "a2c-ma": {"lr": 3e-4}, "random": {}}
+    for table, message in (('"dueling-dqn-sa" = { gamma = 0.9 }', r"a table for 'dueling-dqn-sa', which is not one of its agents"),
+                           ('"pg-ma" = { value_coef = 0.5 }', r"agent_options.pg-ma \['value_coef'\] is not a setting of pg-ma; its settings are")):
+        profile.write_text(text + f"agent_options = {{ {table} }}\n")
+        with pytest.raises(ConfigError, match=message):
+            plan(load_profile(profile))

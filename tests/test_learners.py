@@ -264,7 +264,7 @@ def test_registry_has_every_name():
 def test_unknown_names_list_the_valid_ones(env):
     with pytest.raises(ConfigError, match=r"unknown agent 'pg-xx'; choose one of \['a2c-ma'"):
         make_agent("pg-xx", env)
-    with pytest.raises(ConfigError, match=r"unknown preset 'huge'; choose one of \['driving', 'fast', 'lean', 'paper', 'tuned'\]"):
+    with pytest.raises(ConfigError, match=r"unknown preset 'huge'; choose one of \['fast', 'lean', 'paper', 'tuned'\]"):
         make_agent("pg-ma", env, preset="huge")
     with pytest.raises(ConfigError, match=r"unknown pg-ma setting\(s\) \['lrr'\]; valid settings are"):
         make_agent("pg-ma", env, lrr=1.0)
@@ -281,18 +281,6 @@ def test_presets_are_recorded(env):
     assert lean.config.network == LEAN_NETWORK and lean.config == replace(
         make_agent("dueling-dqn-sa", env, seed=0, preset="fast").config, network=LEAN_NETWORK)
     assert LEAN_NETWORK == replace(FAST_NETWORK, conv_stride=2, max_pool=False)
-
-
-def test_the_driving_preset_is_lean_with_the_pg_and_a2c_settings_the_learning_check_chose(env):
-    """driving: PG with γ 0.9, A2C with normalised advantages over 5 episodes, both with actors started near
-    uniform; every other setting, and every other agent, as lean."""
-    for name, changed in (("pg-ma", {"gamma": 0.9, "actor_head_scale": 0.01}),
-                          ("pg-sa", {"gamma": 0.9, "actor_head_scale": 0.01}),
-                          ("a2c-ma", {"normalize_advantages": True, "episodes_per_update": 5, "actor_head_scale": 0.01}),
-                          ("a2c-sa", {"normalize_advantages": True, "episodes_per_update": 5, "actor_head_scale": 0.01}),
-                          ("dueling-dqn-sa", {})):
-        lean = make_agent(name, env, seed=0, preset="lean").config
-        assert make_agent(name, env, seed=0, preset="driving").config == replace(lean, **changed), name
 
 
 def test_device_auto_picks_cuda_only_when_torch_sees_it():
