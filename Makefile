@@ -39,15 +39,17 @@ bench: install
 	@echo "make bench: the reports of this run are in $(BENCH_REPORTS); compare it with the committed run:" \
 		"$(BIN)/videodrive report --compare $(RESULTS) $(BENCH_RESULTS)"
 
-## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/generalise/, reports/closed-loop/,
-## reports/closed-loop-agent-view/ and reports/driving-lane/ from the committed result stores, with the README's blocks
-## of the first three and the blocks of the other stores' own README.md, and reports/paper.md (the paper's Tables 1
-## and 2 beside paper-fast's), without running anything
+## report: regenerate reports/, reports/paper-fast/, reports/driving/, reports/driving-frames/, reports/generalise/,
+## reports/closed-loop/, reports/closed-loop-agent-view/ and reports/driving-lane/ from the committed result stores,
+## with the README's blocks of default, paper-fast and driving, the blocks of the generalise, closed-loop and
+## driving-lane stores' own README.md, and reports/paper.md (the paper's Tables 1 and 2 beside paper-fast's), without
+## running anything
 report: install
 	$(BIN)/videodrive report --results $(RESULTS) --reports reports --readme README.md
 	$(BIN)/videodrive report --results results/generalise --reports reports/generalise --readme results/generalise/README.md
 	$(BIN)/videodrive report --results results/paper-fast --reports reports/paper-fast --readme README.md --paper reports/paper.md
 	$(BIN)/videodrive report --results results/driving --reports reports/driving --readme README.md
+	$(BIN)/videodrive report --results results/driving-frames --reports reports/driving-frames
 	$(BIN)/videodrive report --results results/closed-loop --reports reports/closed-loop --readme results/closed-loop/README.md
 	$(BIN)/videodrive report --results results/closed-loop-agent-view --reports reports/closed-loop-agent-view --readme results/closed-loop-agent-view/README.md
 	$(BIN)/videodrive report --results results/driving-lane --reports reports/driving-lane --readme results/driving-lane/README.md
@@ -57,8 +59,9 @@ report: install
 paper-fast: install
 	$(BIN)/videodrive bench --profile paper-fast --workers $(WORKERS) --resume --results results/paper-fast --reports reports/paper-fast
 
-## driving: the default grid with the reward paid per frame of road and steady lane edges (hours): resumes
-## results/driving, so run it in slices; its reports go to reports/driving/
+## driving: the default grid with the reward paid per frame of road, steady lane edges, the angle read from the lane
+## and the PG/A2C settings chosen against the lock-in on one action (hours): resumes results/driving, so run it in
+## slices; its reports go to reports/driving/
 driving: install
 	$(BIN)/videodrive bench --profile driving --workers $(WORKERS) --resume --results results/driving --reports reports/driving
 

@@ -15,6 +15,7 @@ from videodrive.agents import paper_learners
 from videodrive.bench import driving_tables, stats
 from videodrive.bench.claims import write_claims
 from videodrive.bench.closed_loop_tables import closed_loop_table
+from videodrive.bench.harness import agent_options
 from videodrive.bench.profiles import load_profile
 from videodrive.bench.readme import markers, results_block
 from videodrive.bench.store import NO_PRESET, ResultStore
@@ -26,7 +27,8 @@ REAL_CLIPS = ("solidWhiteRight", "desert", "night")
 
 #: The committed stores of five seeds on the five envs, with the training episodes each learner run must have, and the
 #: reports folder of each.
-STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast"), "driving": (300, "reports/driving")}
+STORES = {"default": (300, "reports"), "paper-fast": (1500, "reports/paper-fast"), "driving": (300, "reports/driving"),
+          "driving-frames": (300, "reports/driving-frames")}
 
 #: Every committed store's block: the README that quotes it, and the store's reports folder as that README sees it.
 BLOCKS = {"default": ("README.md", "reports"), "paper-fast": ("README.md", "reports/paper-fast"),
@@ -91,14 +93,20 @@ def test_the_readme_quotes_the_store_as_the_tool_writes_it(name):
 
 
 def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_the_test_drive():
-    """results/driving's video runs are all on the driving profile's reward and lane edges, and its block quotes the
-    test drive (route completion / driving score), not a Table 1 of another reward."""
+    """results/driving's video runs are all on the driving profile's reward, lane edges and steering, every run of
+    an agent the profile gives options to has them (on every env), and its block quotes the test drive (route
+    completion / driving score), not a Table 1 of another reward."""
     grid = committed_grid("driving")
     profile = load_profile("driving")
     video_runs = [r for r in grid.runs if r.key.env in REAL_CLIPS]
     assert len(video_runs) == 150
     for key, value in profile.env_config.items():
         assert {r.config["env_config"][key] for r in video_runs} == {value}, key
+    options = agent_options(profile)
+    assert {agent for agent, given in options.items() if given} == {"pg-ma", "pg-sa", "a2c-ma", "a2c-sa"}
+    for r in grid.runs:
+        for key, value in options[r.key.agent].items():
+            assert r.config["agent_config"][key] == value, (r.key, key)
     block = results_block(grid, "reports/driving")
     assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
 
