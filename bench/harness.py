@@ -48,6 +48,9 @@ from videodrive.envs.paths import Found
 
 #: The closed loop's registered name, whose ``adapter_config`` entry a ``loop:<scenario>`` env takes.
 SYNTH_LOOP_NAME = "SynthLoop-v0"
+#: The env kinds (:func:`~videodrive.bench.env_specs.parse_env_spec`) that are VideoDrive-v0 clips, whose runs take a
+#: profile's ``clip_agent_options``.
+CLIP_KINDS = ("video", "clip", "synthetic", "collection")
 #: The three built-in synthetic clips, the stand-ins for the paper's V1, V2, V3.
 SYNTHETIC_ENVS = ("synthetic:straight-day", "synthetic:curved-day", "synthetic:curved-night")
 
@@ -154,10 +157,12 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
     for agent in profile.agents:
         check_agent_name(agent)
     check_preset_name(profile.preset)
-    options = agent_options(profile)
+    options = agent_options(profile, profile.agent_options)
+    on_clips = agent_options(profile, profile.clip_agent_options, "clip_agent_options")
     envs, notes = resolve_envs(profile, data)
     specs = []
     for name, env_spec, env_config in envs:
+        clip = parse_env_spec(env_spec).kind in CLIP_KINDS
         scenario = parse_env_spec(env_spec).scenario if parse_env_spec(env_spec).kind == "synthetic" else None
         closed = loop_spec(scenario) if profile.closed_loop_test and scenario is not None else None
         closed_config = loop_config(profile, scenario) if closed is not None else {}
@@ -166,30 +171,31 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
             for seed in range(profile.seeds):
                 specs.append(RunSpec(RunKey(name, agent, preset, seed), env_spec, env_config, profile.episodes,
                                      profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir),
-                                     options[agent], closed, closed_config))
+                                     {**options[agent], **(on_clips[agent] if clip else {})}, closed, closed_config))
     return specs, notes
 
 
-def agent_options(profile: Profile) -> dict[str, dict[str, Any]]:
-    """Each agent's share of the profile's ``agent_options``: the keys its config has, then the entries of the table
-    under its own name on top (``agent_options = { actor_head_scale = 0.01, "pg-ma" = { gamma = 0.9 } }``). A shared
-    key that no agent of the profile has, a table under a name that is not one of its agents, or a key of such a
-    table that agent's config lacks is a :class:`ConfigError` naming the valid ones."""
+def agent_options(profile: Profile, table: dict[str, Any], key: str = "agent_options") -> dict[str, dict[str, Any]]:
+    """Each agent's share of ``table``, the profile's ``agent_options`` (or ``clip_agent_options``, named by ``key``):
+    the keys its config has, then the entries of the table under its own name on top (``agent_options = {
+    actor_head_scale = 0.01, "pg-ma" = { gamma = 0.9 } }``). A shared key that no agent of the profile has, a table
+    under a name that is not one of its agents, or a key of such a table that agent's config lacks is a
+    :class:`ConfigError` naming the valid ones."""
     have = {agent: config_keys(agent) for agent in profile.agents}
-    own = {k: v for k, v in profile.agent_options.items() if isinstance(v, dict) and k not in set().union(*have.values())}
-    shared = {k: v for k, v in profile.agent_options.items() if k not in own}
+    own = {k: v for k, v in table.items() if isinstance(v, dict) and k not in set().union(*have.values())}
+    shared = {k: v for k, v in table.items() if k not in own}
     valid = set().union(*have.values())
     unknown = sorted(set(shared) - valid)
     if unknown:
-        raise ConfigError(f"profile {profile.name!r}: agent_options {unknown} is a setting of none of its agents "
+        raise ConfigError(f"profile {profile.name!r}: {key} {unknown} is a setting of none of its agents "
                           f"{list(profile.agents)}; their settings are {sorted(valid)}")
     for agent, table in own.items():
         if agent not in have:
-            raise ConfigError(f"profile {profile.name!r}: agent_options has a table for {agent!r}, which is not one of "
+            raise ConfigError(f"profile {profile.name!r}: {key} has a table for {agent!r}, which is not one of "
                               f"its agents {list(profile.agents)}")
         wrong = sorted(set(table) - have[agent])
         if wrong:
-            raise ConfigError(f"profile {profile.name!r}: agent_options.{agent} {wrong} is not a setting of {agent}; "
+            raise ConfigError(f"profile {profile.name!r}: {key}.{agent} {wrong} is not a setting of {agent}; "
                               f"its settings are {sorted(have[agent])}")
     return {agent: {**{k: v for k, v in shared.items() if k in keys}, **own.get(agent, {})}
             for agent, keys in have.items()}

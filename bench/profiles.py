@@ -71,6 +71,10 @@ class Profile:
         "runs the learners' convolutions channels-last (faster on a CPU, other floats: docs/design.md); a table "
         "under an agent's name holds keys for that agent alone, on top: {\"pg-ma\" = {gamma = 0.9}}; a key no "
         "agent of the profile has is refused", of_type(dict, "a table of agent config keys"), factory=dict)
+    clip_agent_options: dict[str, Any] = _key(
+        "agent config keys for the runs on VideoDrive-v0's clips alone (real or synthetic clips and clip collections, "
+        "the envs env_config is for; not the adapters or closed loops), on top of agent_options and in its form",
+        of_type(dict, "a table of agent config keys"), factory=dict)
     detector: str = _key("the object detector for real clips, relative to the data folder's models/",
                          of_type(str, "a model file name"), "yolo-fastest-1.1/yolo-fastest-1.1-320.onnx")
     lanes: str = _key("the lane backend for real clips", of_type(str, "a lane backend name"), "hough")

@@ -335,3 +335,17 @@ def test_a_table_under_an_agents_name_in_agent_options_is_that_agents_alone(tmp_
         profile.write_text(text + f"agent_options = {{ {table} }}\n")
         with pytest.raises(ConfigError, match=message):
             plan(load_profile(profile))
+
+
+def test_clip_agent_options_reach_the_runs_on_clips_alone(tmp_path):
+    """``clip_agent_options`` goes on top of ``agent_options`` for the runs on a VideoDrive-v0 clip, not for an
+    adapter's, and is checked in the same way, naming its own key."""
+    profile = tmp_path / "clips.toml"
+    text = ('envs = ["synthetic:straight-day", "TorcsOval-v0"]\nagents = ["pg-ma"]\nepisodes = 3\nseeds = 1\n'
+            'window = 3\nagent_options = { lr = 3e-4 }\n')
+    profile.write_text(text + 'clip_agent_options = { "pg-ma" = { gamma = 0.9 } }\n')
+    specs = {s.key.env: s.agent_options for s in plan(load_profile(profile))[0]}
+    assert specs == {"synthetic:straight-day": {"lr": 3e-4, "gamma": 0.9}, "TorcsOval-v0": {"lr": 3e-4}}
+    profile.write_text(text + 'clip_agent_options = { "pg-ma" = { value_coef = 0.5 } }\n')
+    with pytest.raises(ConfigError, match=r"clip_agent_options.pg-ma \['value_coef'\] is not a setting of pg-ma"):
+        plan(load_profile(profile))

@@ -7,14 +7,17 @@ from __future__ import annotations
 
 import csv
 import functools
+from dataclasses import asdict
 from pathlib import Path
 
 import pytest
 
-from videodrive.agents import paper_learners
+from videodrive.agents import AGENTS, paper_learners
+from videodrive.agents.presets import preset_config
 from videodrive.bench import driving_tables, stats
 from videodrive.bench.claims import write_claims
 from videodrive.bench.closed_loop_tables import closed_loop_table
+from videodrive.bench.compare import ADDED_LATER
 from videodrive.bench.harness import agent_options
 from videodrive.bench.profiles import load_profile
 from videodrive.bench.readme import markers, results_block
@@ -102,11 +105,13 @@ def test_the_driving_store_is_on_the_driving_profile_and_its_block_leads_with_th
     assert len(video_runs) == 150
     for key, value in profile.env_config.items():
         assert {r.config["env_config"][key] for r in video_runs} == {value}, key
-    options = agent_options(profile)
+    options = agent_options(profile, profile.clip_agent_options)
     assert {agent for agent, given in options.items() if given} == {"pg-ma", "pg-sa", "a2c-ma", "a2c-sa"}
     for r in grid.runs:
+        lean = asdict(preset_config(AGENTS[r.key.agent], "lean")) if AGENTS[r.key.agent].learns else {}
         for key, value in options[r.key.agent].items():
-            assert r.config["agent_config"][key] == value, (r.key, key)
+            expected = value if r.key.env in REAL_CLIPS else lean[key]  # the adapters keep lean's settings
+            assert r.config["agent_config"].get(key, ADDED_LATER.get(f"agent_config.{key}")) == expected, (r.key, key)
     block = results_block(grid, "reports/driving")
     assert "**Test drive**" in block and "**Table 1**" not in block and "frames, not the paper's" in block
 
