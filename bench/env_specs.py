@@ -36,6 +36,9 @@ from videodrive.envs.errors import ConfigError
 from videodrive.envs.sources import SYNTHETIC_PREFIX, VIDEO_SUFFIXES
 
 Kind = Literal["synthetic", "loop", "collection", "video", "registered", "clip"]
+#: The kinds that are VideoDrive-v0 over recorded clips (a video, a clip of the data folder, a synthetic clip, a
+#: collection); the others are a simulator: a registered adapter or a closed loop.
+CLIP_KINDS: tuple[Kind, ...] = ("video", "clip", "synthetic", "collection")
 
 #: The prefix of a closed loop's spec: ``loop:<scenario>``.
 LOOP_PREFIX = "loop:"
@@ -128,6 +131,11 @@ class EnvSpec:
     text: str
     kind: Kind
     collection: Collection | None = None
+
+    @property
+    def is_clip(self) -> bool:
+        """Whether the spec is VideoDrive-v0 over recorded clips (:data:`CLIP_KINDS`), not a simulator."""
+        return self.kind in CLIP_KINDS
 
     @property
     def scenario(self) -> str | None:

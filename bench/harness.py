@@ -48,9 +48,6 @@ from videodrive.envs.paths import Found
 
 #: The closed loop's registered name, whose ``adapter_config`` entry a ``loop:<scenario>`` env takes.
 SYNTH_LOOP_NAME = "SynthLoop-v0"
-#: The env kinds (:func:`~videodrive.bench.env_specs.parse_env_spec`) that are VideoDrive-v0 clips, whose runs take a
-#: profile's ``clip_agent_options``.
-CLIP_KINDS = ("video", "clip", "synthetic", "collection")
 #: The three built-in synthetic clips, the stand-ins for the paper's V1, V2, V3.
 SYNTHETIC_ENVS = ("synthetic:straight-day", "synthetic:curved-day", "synthetic:curved-night")
 
@@ -162,8 +159,8 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
     envs, notes = resolve_envs(profile, data)
     specs = []
     for name, env_spec, env_config in envs:
-        clip = parse_env_spec(env_spec).kind in CLIP_KINDS
-        scenario = parse_env_spec(env_spec).scenario if parse_env_spec(env_spec).kind == "synthetic" else None
+        parsed = parse_env_spec(env_spec)
+        scenario = parsed.scenario if parsed.kind == "synthetic" else None
         closed = loop_spec(scenario) if profile.closed_loop_test and scenario is not None else None
         closed_config = loop_config(profile, scenario) if closed is not None else {}
         for agent in profile.agents:
@@ -171,7 +168,7 @@ def plan(profile: Profile, data: Found | None = None, cache_dir: str | os.PathLi
             for seed in range(profile.seeds):
                 specs.append(RunSpec(RunKey(name, agent, preset, seed), env_spec, env_config, profile.episodes,
                                      profile.test, profile.to_dict(), None if cache_dir is None else str(cache_dir),
-                                     {**options[agent], **(on_clips[agent] if clip else {})}, closed, closed_config))
+                                     {**options[agent], **(on_clips[agent] if parsed.is_clip else {})}, closed, closed_config))
     return specs, notes
 
 
@@ -182,18 +179,18 @@ def agent_options(profile: Profile, table: dict[str, Any], key: str = "agent_opt
     under a name that is not one of its agents, or a key of such a table that agent's config lacks is a
     :class:`ConfigError` naming the valid ones."""
     have = {agent: config_keys(agent) for agent in profile.agents}
-    own = {k: v for k, v in table.items() if isinstance(v, dict) and k not in set().union(*have.values())}
-    shared = {k: v for k, v in table.items() if k not in own}
     valid = set().union(*have.values())
+    own = {k: v for k, v in table.items() if isinstance(v, dict) and k not in valid}
+    shared = {k: v for k, v in table.items() if k not in own}
     unknown = sorted(set(shared) - valid)
     if unknown:
         raise ConfigError(f"profile {profile.name!r}: {key} {unknown} is a setting of none of its agents "
                           f"{list(profile.agents)}; their settings are {sorted(valid)}")
-    for agent, table in own.items():
+    for agent, theirs in own.items():
         if agent not in have:
             raise ConfigError(f"profile {profile.name!r}: {key} has a table for {agent!r}, which is not one of "
                               f"its agents {list(profile.agents)}")
-        wrong = sorted(set(table) - have[agent])
+        wrong = sorted(set(theirs) - have[agent])
         if wrong:
             raise ConfigError(f"profile {profile.name!r}: {key}.{agent} {wrong} is not a setting of {agent}; "
                               f"its settings are {sorted(have[agent])}")
@@ -332,9 +329,7 @@ def changed_options(spec: RunSpec, recorded: dict[str, Any]) -> dict[str, tuple[
 
 def _as_recorded(value: Any) -> Any:
     """``value`` as a ``config.json`` holds it (tuples as lists, non-JSON values as their repr)."""
-    if isinstance(value, tuple):
-        return [_as_recorded(v) for v in value]
-    if isinstance(value, list):
+    if isinstance(value, (tuple, list)):
         return [_as_recorded(v) for v in value]
     return value if isinstance(value, (int, float, str, bool, type(None), dict)) else repr(value)
 

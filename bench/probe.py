@@ -33,8 +33,6 @@ PROBE_FRAMES = 8
 PROBE_POSITIONS = 7
 PROBE_SPEED = 3
 PROBE_HEADING = 90.0
-#: Env spec kinds that are not VideoDrive-v0 over a clip (a simulator adapter, the closed loop).
-NOT_VIDEO = ("registered", "loop")
 
 
 @dataclass(frozen=True)
@@ -91,7 +89,7 @@ def skip_reason(run: Run) -> str | None:
     if not reference and not run.checkpoint.is_file():
         return "no checkpoint.pt (stores keep them beside their runs, not in git)"
     config = run.config()
-    if parse_env_spec(config.get("env_spec", key.env)).kind in NOT_VIDEO:
+    if not parse_env_spec(config.get("env_spec", key.env)).is_clip:
         return "not a video env"
     env_config = config.get("env_config") or {}
     if env_config.get("view", "recorded") != "recorded":

@@ -95,7 +95,7 @@ class AgentView:
         warped, _ = view.warp_maps(maps, view.map_shifts(maps[0], cam, w, self.clip.z_near, d))
         boxes = [tuple(b) for b in self.boxes(i, d).tolist()]
         xs = view.shift_xs(t.lanes.xs[i], cam, w, y, d).tolist()
-        theta = mdp.theta_lane(view.shift_lanes(t.cache.lanes(i), cam, w, d), y, w, self._theta_mode)
+        theta = mdp.theta_lane(self.lanes(i, d), y, w, self._theta_mode)
         left, right = view.shift_xs([t.left[i], t.right[i]], cam, w, y, d).tolist()
         return View(warped, boxes, xs, float(theta), float(left), float(right))
 
